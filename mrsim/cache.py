@@ -1,9 +1,16 @@
 """Content-addressed on-disk cache under ``$MRSIM_CACHE`` (default ``~/.cache/mrsim``).
 
-Entries are ``.npz`` files named by the SHA-256 of their key; they are written to a temporary
-file and moved into place with ``os.replace``, so a crash or Ctrl-C never leaves a partial entry.
-Every entry stores its own key, checked on read; an unreadable or mismatching entry is treated as
-missing (and rebuilt by the caller).
+Entries are small files named by the SHA-256 of their key, each holding a dict of arrays in one
+flat binary layout (read with a single ``read``, no zip or ``.npy`` header parsing: a warm mh123
+run reads ~3,000 of them)::
+
+    b"MRSIMARR" | u32 header length | JSON header | raw array bytes ... | u32 CRC32 of the rest
+
+The JSON header holds the entry's key (checked on read) and each array's name, dtype, shape and
+byte offset. Entries are written to a temporary file and moved into place with ``os.replace``,
+so a crash or Ctrl-C never leaves a partial entry; a truncated, corrupt or mismatching entry
+reads as missing (and is rebuilt by the caller). Entries of the older ``.npz`` layout are read
+once and rewritten in this one.
 """
 
 from __future__ import annotations
@@ -11,12 +18,17 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import struct
 import zipfile
+import zlib
 from pathlib import Path
 
 import numpy as np
 
 from mrsim.atomic import atomic_write
+
+MAGIC = b"MRSIMARR"
+_U32 = struct.Struct("<I")
 
 
 def cache_root() -> Path:
@@ -27,27 +39,91 @@ def key_digest(key: dict) -> str:
     return hashlib.sha256(json.dumps(key, sort_keys=True, default=str).encode()).hexdigest()
 
 
-class NpzCache:
+def _key_text(key: dict) -> str:
+    return json.dumps(key, sort_keys=True, default=str)
+
+
+def pack_arrays(key: dict, arrays: dict[str, np.ndarray]) -> bytes:
+    """One entry's bytes: magic, header (key + array table), array data, CRC32."""
+    table, chunks, offset = [], [], 0
+    for name, a in arrays.items():
+        a = np.asarray(a)
+        a = a if a.flags.c_contiguous else a.copy(order="C")  # (ascontiguousarray makes 0-d 1-d)
+        if a.dtype.hasobject:
+            raise TypeError(f"array '{name}' has dtype object; the cache stores plain arrays only")
+        table.append([name, a.dtype.str, list(a.shape), offset])
+        chunks.append(a.tobytes())
+        offset += a.nbytes
+    header = json.dumps({"key": _key_text(key), "arrays": table}).encode()
+    body = b"".join([MAGIC, _U32.pack(len(header)), header, *chunks])
+    return body + _U32.pack(zlib.crc32(body))
+
+
+def unpack_arrays(blob: bytes, key: dict) -> dict[str, np.ndarray] | None:
+    """The arrays of an entry written by :func:`pack_arrays` for ``key``; None when the bytes
+    are truncated, corrupt or belong to another key."""
+    n_head = len(MAGIC) + _U32.size
+    if len(blob) < n_head + _U32.size or not blob.startswith(MAGIC):
+        return None
+    body = memoryview(blob)[:-_U32.size]
+    if zlib.crc32(body) != _U32.unpack_from(blob, len(blob) - _U32.size)[0]:
+        return None
+    (h_len,) = _U32.unpack_from(blob, len(MAGIC))
+    try:
+        header = json.loads(bytes(body[n_head:n_head + h_len]))
+    except ValueError:
+        return None
+    if header.get("key") != _key_text(key):
+        return None
+    data = body[n_head + h_len:]
+    out = {}
+    for name, dtype, shape, offset in header["arrays"]:
+        dt = np.dtype(dtype)
+        count = int(np.prod(shape, dtype=np.int64))
+        if offset + count * dt.itemsize > len(data):
+            return None
+        # a private, writable copy: callers may modify what they get
+        out[name] = np.frombuffer(data, dtype=dt, count=count, offset=offset).reshape(tuple(shape)).copy()
+    return out
+
+
+class ArrayCache:
     """One namespace (sub-folder) of the cache holding dicts of arrays."""
+
+    SUFFIX = ".arr"
 
     def __init__(self, namespace: str, root: Path | None = None):
         self.dir = (root or cache_root()) / namespace
 
     def path(self, key: dict) -> Path:
         d = key_digest(key)
-        return self.dir / d[:2] / f"{d}.npz"
+        return self.dir / d[:2] / f"{d}{self.SUFFIX}"
 
     def get(self, key: dict) -> dict[str, np.ndarray] | None:
         p = self.path(key)
         try:
-            with np.load(p, allow_pickle=False) as z:
-                if str(z["__key__"]) != json.dumps(key, sort_keys=True, default=str):
-                    return None
-                return {k: z[k] for k in z.files if k != "__key__"}
-        except (OSError, KeyError, ValueError, zipfile.BadZipFile, EOFError):
+            blob = p.read_bytes()
+        except FileNotFoundError:
+            return self._migrate(key, p.with_suffix(".npz"))
+        except OSError:
             return None
+        return unpack_arrays(blob, key)
 
     def put(self, key: dict, arrays: dict[str, np.ndarray]) -> None:
-        blob = json.dumps(key, sort_keys=True, default=str)
-        atomic_write(self.path(key), lambda f: np.savez(f, __key__=np.array(blob), **arrays),
-                     suffix=".npz")
+        blob = pack_arrays(key, arrays)
+        atomic_write(self.path(key), lambda f: f.write(blob), suffix=self.SUFFIX)
+
+    def _migrate(self, key: dict, legacy: Path) -> dict[str, np.ndarray] | None:
+        """An entry of the older ``.npz`` layout, rewritten in the current one (else None)."""
+        if not legacy.is_file():
+            return None
+        try:
+            with np.load(legacy, allow_pickle=False) as z:
+                if str(z["__key__"]) != _key_text(key):
+                    return None
+                arrays = {k: z[k] for k in z.files if k != "__key__"}
+        except (OSError, KeyError, ValueError, zipfile.BadZipFile, EOFError):
+            return None
+        self.put(key, arrays)
+        legacy.unlink(missing_ok=True)
+        return arrays

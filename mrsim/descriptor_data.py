@@ -92,14 +92,14 @@ def world_patch_pairs(
     from descriptors.patchdata import PatchPairs, concat_pairs, photometric_change
     from descriptors.patches import extract_patches, support_border_px
     from descriptors.corners import detect_corners
-    from mrsim.cache import NpzCache
+    from mrsim.cache import ArrayCache
     from mrsim.data.synth.render import Renderer
     from mrsim.data.synth.world import WORLD_SEED, build_world
 
     key = {"what": "descriptor-world-pairs", "version": 1, "n": int(n_pairs), "seed": int(seed),
            "support_px": float(support_px), "corners": int(corners_per_view),
            "world_seed": WORLD_SEED + TRAINING_WORLD_SEED_OFFSET}
-    cache = NpzCache("descriptor-data")
+    cache = ArrayCache("descriptor-data")
     hit = cache.get(key)
     if hit is not None:
         return PatchPairs(hit["anchors"], hit["positives"], hit["point_ids"])

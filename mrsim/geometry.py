@@ -127,19 +127,55 @@ def exp_so3(rotvec_rad: np.ndarray) -> np.ndarray:
 
 
 def quat_xyzw_to_R(quats_xyzw: np.ndarray) -> np.ndarray:
-    """Rotation matrix(es) from unit quaternion(s) ``xyzw`` (..., 4)."""
-    from scipy.spatial.transform import Rotation
-
+    """Rotation matrix(es) from quaternion(s) ``xyzw`` (..., 4); normalised first."""
     q = np.asarray(quats_xyzw, dtype=np.float64)
-    return Rotation.from_quat(q.reshape(-1, 4)).as_matrix().reshape(q.shape[:-1] + (3, 3))
+    q = q / np.linalg.norm(q, axis=-1, keepdims=True)
+    x, y, z, w = np.moveaxis(q, -1, 0)
+    R = np.empty(q.shape[:-1] + (3, 3))
+    R[..., 0, 0] = 1 - 2 * (y * y + z * z)
+    R[..., 0, 1] = 2 * (x * y - z * w)
+    R[..., 0, 2] = 2 * (x * z + y * w)
+    R[..., 1, 0] = 2 * (x * y + z * w)
+    R[..., 1, 1] = 1 - 2 * (x * x + z * z)
+    R[..., 1, 2] = 2 * (y * z - x * w)
+    R[..., 2, 0] = 2 * (x * z - y * w)
+    R[..., 2, 1] = 2 * (y * z + x * w)
+    R[..., 2, 2] = 1 - 2 * (x * x + y * y)
+    return R
 
 
 def R_to_quat_xyzw(R: np.ndarray) -> np.ndarray:
-    """Unit quaternion(s) ``xyzw`` (..., 4) of rotation matrix(es), with ``w >= 0``."""
-    from scipy.spatial.transform import Rotation
+    """Unit quaternion(s) ``xyzw`` (..., 4) of rotation matrix(es), with ``w >= 0``.
 
+    Shepperd's method: per matrix, the largest of 4 w^2, 4 x^2, 4 y^2, 4 z^2 picks the
+    numerically safe formula (no scipy call: messages encode one pose each, thousands a run).
+    """
     R = np.asarray(R, dtype=np.float64)
-    q = Rotation.from_matrix(R.reshape(-1, 3, 3)).as_quat()
+    m = R.reshape(-1, 3, 3)
+    tr = m[:, 0, 0] + m[:, 1, 1] + m[:, 2, 2]
+    diag = np.stack([m[:, 0, 0], m[:, 1, 1], m[:, 2, 2], tr], axis=1)
+    pick = np.argmax(diag, axis=1)  # 0..2: x, y or z largest; 3: w largest
+    q = np.empty((len(m), 4))
+    for i in range(3):
+        sel = pick == i
+        if not sel.any():
+            continue
+        j, k = (i + 1) % 3, (i + 2) % 3
+        a = m[sel]
+        s = 2.0 * np.sqrt(np.maximum(1.0 + a[:, i, i] - a[:, j, j] - a[:, k, k], 1e-300))
+        q[sel, i] = 0.25 * s
+        q[sel, j] = (a[:, j, i] + a[:, i, j]) / s
+        q[sel, k] = (a[:, k, i] + a[:, i, k]) / s
+        q[sel, 3] = (a[:, k, j] - a[:, j, k]) / s
+    sel = pick == 3
+    if sel.any():
+        a = m[sel]
+        s = 2.0 * np.sqrt(np.maximum(1.0 + tr[sel], 1e-300))
+        q[sel, 3] = 0.25 * s
+        q[sel, 0] = (a[:, 2, 1] - a[:, 1, 2]) / s
+        q[sel, 1] = (a[:, 0, 2] - a[:, 2, 0]) / s
+        q[sel, 2] = (a[:, 1, 0] - a[:, 0, 1]) / s
+    q /= np.linalg.norm(q, axis=1, keepdims=True)
     q = np.where(q[:, 3:4] < 0.0, -q, q)
     return q.reshape(R.shape[:-2] + (4,))
 

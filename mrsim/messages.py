@@ -27,6 +27,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from mrsim.geometry import R_to_quat_xyzw, quat_xyzw_to_R
+
 KF_MAGIC = b"MRKF"
 CO_MAGIC = b"MRCO"
 VERSION = 1
@@ -40,17 +42,13 @@ class CodecError(ValueError):
 
 
 def pose_to_vec(T: np.ndarray) -> np.ndarray:
-    from scipy.spatial.transform import Rotation
-
-    q = Rotation.from_matrix(np.asarray(T)[:3, :3]).as_quat()
-    return np.concatenate([np.asarray(T)[:3, 3], q])
+    T = np.asarray(T, dtype=np.float64)
+    return np.concatenate([T[:3, 3], R_to_quat_xyzw(T[:3, :3])])
 
 
 def vec_to_pose(v) -> np.ndarray:
-    from scipy.spatial.transform import Rotation
-
     T = np.eye(4)
-    T[:3, :3] = Rotation.from_quat(np.asarray(v[3:7], dtype=np.float64)).as_matrix()
+    T[:3, :3] = quat_xyzw_to_R(np.asarray(v[3:7], dtype=np.float64))
     T[:3, 3] = v[:3]
     return T
 

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mrsim.cache import NpzCache
+from mrsim.cache import ArrayCache
 from mrsim.config.scenario import FeatureSpec
 from mrsim.data.types import Sequence
 
@@ -146,7 +146,7 @@ class FeatureStore:
         self.spec = spec
         self._camera: FeatureCamera | None = None
         self._descriptor = None
-        self._cache = NpzCache("features")
+        self._cache = ArrayCache("features")
         self._tokens: list[str] | None = None
         self._weights = weights_token(descriptor_name)
 

@@ -63,9 +63,9 @@ class PcmConfig:
     @property
     def threshold(self) -> float:
         """The chi-square bound on the squared Mahalanobis distance (6 dof)."""
-        from scipy.stats import chi2
+        from scipy.special import chdtri  # inverse survival function of chi-square
 
-        return float(chi2.ppf(self.chi2_p, 6))
+        return float(chdtri(6, 1.0 - self.chi2_p))
 
 
 @dataclass(frozen=True, eq=False)

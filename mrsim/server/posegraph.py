@@ -262,7 +262,7 @@ class MultiRobotPoseGraph:
             self._batch_optimize()
         self._new_factors, self._new_keys = [], []
         self._regroup = self._loops_changed = False
-        return {node: self._estimate[k] for k, node in enumerate(self._node)}
+        return dict(zip(self._node, self._estimate))
 
     def pose(self, robot: Hashable, kf_id: int) -> np.ndarray:
         """``T_map_body`` of one keyframe from the latest :meth:`optimize` (or initial guess)."""

@@ -173,9 +173,10 @@ def shipped_path(descriptor_name: str) -> Path:
 
 def cache_path(descriptor_name: str) -> Path:
     """Where ``mrsim vocab build`` keeps a descriptor's vocabulary in ``$MRSIM_CACHE``."""
-    from mrsim.cache import NpzCache
+    from mrsim.cache import cache_root, key_digest
 
-    return NpzCache("vocab").path({"descriptor": descriptor_name, "format_version": FORMAT_VERSION})
+    d = key_digest({"descriptor": descriptor_name, "format_version": FORMAT_VERSION})
+    return cache_root() / "vocab" / d[:2] / f"{d}.npz"
 
 
 def load_vocabulary(descriptor_name: str) -> Vocabulary:

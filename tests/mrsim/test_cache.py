@@ -3,11 +3,11 @@ import os
 import numpy as np
 import pytest
 
-from mrsim.cache import NpzCache
+from mrsim.cache import ArrayCache
 
 
 def test_roundtrip_and_key_check(tmp_path):
-    c = NpzCache("x", root=tmp_path)
+    c = ArrayCache("x", root=tmp_path)
     key = {"a": 1, "b": "two"}
     assert c.get(key) is None
     c.put(key, {"v": np.arange(5)})
@@ -16,12 +16,12 @@ def test_roundtrip_and_key_check(tmp_path):
 
 
 def test_interrupted_write_leaves_no_entry(tmp_path, monkeypatch):
-    c = NpzCache("x", root=tmp_path)
+    c = ArrayCache("x", root=tmp_path)
 
     def boom(*a, **k):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(np, "savez", boom)
+    monkeypatch.setattr("mrsim.cache.pack_arrays", boom)
     with pytest.raises(KeyboardInterrupt):
         c.put({"k": 1}, {"v": np.zeros(3)})
     leftovers = [f for _, _, files in os.walk(tmp_path) for f in files]
@@ -30,10 +30,46 @@ def test_interrupted_write_leaves_no_entry(tmp_path, monkeypatch):
 
 
 def test_corrupt_entry_reads_as_missing(tmp_path):
-    c = NpzCache("x", root=tmp_path)
+    c = ArrayCache("x", root=tmp_path)
     c.put({"k": 1}, {"v": np.zeros(3)})
     p = c.path({"k": 1})
     p.write_bytes(p.read_bytes()[:40])
     assert c.get({"k": 1}) is None
     c.put({"k": 1}, {"v": np.ones(3)})
     np.testing.assert_array_equal(c.get({"k": 1})["v"], np.ones(3))
+
+
+def test_bit_flip_reads_as_missing(tmp_path):
+    c = ArrayCache("x", root=tmp_path)
+    c.put({"k": 1}, {"v": np.arange(100, dtype=np.float32)})
+    p = c.path({"k": 1})
+    raw = bytearray(p.read_bytes())
+    raw[-20] ^= 0x01  # inside the array data
+    p.write_bytes(bytes(raw))
+    assert c.get({"k": 1}) is None
+
+
+def test_dtypes_shapes_and_writable(tmp_path):
+    c = ArrayCache("x", root=tmp_path)
+    arrays = {"a": np.arange(12, dtype=np.uint8).reshape(3, 4), "b": np.array(7),
+              "c": np.zeros((0, 32), np.float32), "d": np.array("text")}
+    c.put({"k": 2}, arrays)
+    got = c.get({"k": 2})
+    assert set(got) == set(arrays)
+    for k, v in arrays.items():
+        assert got[k].dtype == v.dtype and got[k].shape == v.shape
+        np.testing.assert_array_equal(got[k], v)
+    got["a"][0, 0] = 99  # callers get private, writable arrays
+    assert c.get({"k": 2})["a"][0, 0] == 0
+
+
+def test_legacy_npz_entry_is_migrated(tmp_path):
+    c = ArrayCache("x", root=tmp_path)
+    key = {"k": 3}
+    legacy = c.path(key).with_suffix(".npz")
+    legacy.parent.mkdir(parents=True)
+    import json
+    np.savez(legacy, __key__=np.array(json.dumps(key, sort_keys=True)), v=np.arange(4))
+    np.testing.assert_array_equal(c.get(key)["v"], np.arange(4))
+    assert not legacy.exists() and c.path(key).exists()
+    np.testing.assert_array_equal(c.get(key)["v"], np.arange(4))

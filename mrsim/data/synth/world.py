@@ -185,11 +185,11 @@ def appearance_key(seed: int, n_faces: int) -> dict:
 def build_world(seed: int = WORLD_SEED) -> World:
     """The hall for ``seed`` (``WORLD_SEED`` is the one every sequence uses); built once per
     process, its textures read from the cache when another process made them already."""
-    from mrsim.cache import NpzCache
+    from mrsim.cache import ArrayCache
 
     boxes = layout.hall_layout(seed)
     faces = build_faces(boxes)
-    cache, key = NpzCache("synth-world"), {"what": "textures", **appearance_key(seed, len(faces))}
+    cache, key = ArrayCache("synth-world"), {"what": "textures", **appearance_key(seed, len(faces))}
     shapes = texture_shape(faces)
     hit = cache.get(key)
     if hit is not None and hit["texels"].size == int(np.prod(shapes, axis=1).sum()):
