@@ -1,6 +1,7 @@
 """Wall time and peak memory of `mrsim run` on a scenario, cold (empty cache) and warm.
 
-    python benchmarks/bench_run.py scenarios/mh123.yaml [--link 128kbps] [--cold] [--runs 2]
+    python benchmarks/bench_run.py scenarios/mh123.yaml [--link 128kbps] [--descriptor brief256]
+                                   [--cold] [--runs 2]
 
 Each run is a fresh subprocess (so peak RSS is that run's own); --cold points MRSIM_CACHE at an
 empty temporary folder for the first run, the following runs are warm.
@@ -18,9 +19,12 @@ import tempfile
 import time
 
 
-def one_run(scenario: str, link: str, out: str, env: dict) -> tuple[float, float, dict]:
+def one_run(scenario: str, link: str, out: str, env: dict,
+            descriptor: str | None = None) -> tuple[float, float, dict]:
     t0 = time.perf_counter()
     cmd = [sys.executable, "-m", "mrsim", "run", scenario, "--link", link, "--out", out, "--quiet"]
+    if descriptor:
+        cmd += ["--descriptor", descriptor]
     before = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
     subprocess.run(cmd, check=True, env=env)
     wall = time.perf_counter() - t0
@@ -34,6 +38,7 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("scenario")
     ap.add_argument("--link", default="unlimited")
+    ap.add_argument("--descriptor", help="override the scenario's descriptor")
     ap.add_argument("--cold", action="store_true", help="start from an empty cache")
     ap.add_argument("--runs", type=int, default=2)
     a = ap.parse_args()
@@ -43,8 +48,9 @@ def main() -> None:
         env["MRSIM_CACHE"] = os.path.join(tmp, "cache")
     for i in range(a.runs):
         kind = "cold" if (a.cold and i == 0) else "warm"
-        wall, peak_mb, s = one_run(a.scenario, a.link, os.path.join(tmp, f"run{i}"), env)
-        print(f"{kind:4s} run {i}: wall {wall:6.1f} s (in-run wall_s {s['wall_s']:.1f} s), "
+        wall, peak_mb, s = one_run(a.scenario, a.link, os.path.join(tmp, f"run{i}"), env, a.descriptor)
+        cpu = resource.getrusage(resource.RUSAGE_CHILDREN)
+        print(f"{kind:4s} run {i}: CPU of all runs so far {cpu.ru_utime + cpu.ru_stime:6.1f} s, wall {wall:6.1f} s (in-run wall_s {s['wall_s']:.1f} s), "
               f"peak RSS of the largest child so far {peak_mb:7.0f} MB, joint ATE "
               f"{s['ate_rmse_m_joint']:.3f} m (odometry {s['ate_rmse_m_joint_odom']:.3f} m)")
 

@@ -318,26 +318,46 @@ class Vocabulary:
     # ---------------------------------------------------------------- lookup
 
     def words(self, descriptors: np.ndarray) -> np.ndarray:
-        """Word id (N,) int32 of each descriptor: descend the tree, all rows at once."""
+        """Word id (N,) int32 of each descriptor: descend the tree, all rows at once.
+
+        Uses the descent tables of :meth:`_descent`: a leaf is its own (only) child, so every
+        row takes ``depth`` steps with no masking, and a missing child costs a penalty larger
+        than any distance. Ties go to the lower child index, as ``argmin`` does.
+        """
         desc = _check_rows(descriptors, self.binary, self.row_width)
-        rows = np.zeros(len(desc), dtype=np.int64)  # current node of each descriptor
-        query = _to_u64(desc) if self.binary else desc
-        for _ in range(self.depth):
-            ch = self.children[rows]
-            active = np.flatnonzero(ch[:, 0] >= 0)
-            if not len(active):
-                break
-            ch = ch[active]
-            valid = ch >= 0
-            safe = np.where(valid, ch, 0)
-            if self.binary:
-                dist = _popcount(query[active, None, :] ^ self._centres64[safe]).sum(-1, dtype=np.int64)
-                dist = np.where(valid, dist, np.iinfo(np.int64).max)
-            else:  # |c|^2 - 2 c.q ranks the children like |c - q|^2
-                dot = np.matmul(self.centres[safe], query[active, :, None])[..., 0]
-                dist = np.where(valid, self._sqnorm[safe] - 2.0 * dot, np.inf)
-            rows[active] = ch[np.arange(len(active)), np.argmin(dist, axis=1)]
+        child, penalty = self._descent()
+        rows = np.zeros(len(desc), dtype=np.intp)  # current node of each descriptor
+        if self.binary:
+            query = _to_u64(desc)[:, None, :]
+            for _ in range(self.depth):
+                ch = child[rows]
+                bits = _popcount(query ^ self._centres64[ch])  # (N, k, W) uint8
+                dist = penalty[rows] + bits[..., 0]
+                for w in range(1, bits.shape[-1]):
+                    dist += bits[..., w]
+                rows = np.take_along_axis(ch, np.argmin(dist, axis=1)[:, None], axis=1)[:, 0]
+        else:  # |c|^2 - 2 c.q ranks the children like |c - q|^2
+            query = desc[:, :, None]
+            for _ in range(self.depth):
+                ch = child[rows]
+                dot = np.matmul(self.centres[ch], query)[..., 0]
+                dist = penalty[rows] + self._sqnorm[ch] - 2.0 * dot
+                rows = np.take_along_axis(ch, np.argmin(dist, axis=1)[:, None], axis=1)[:, 0]
         return self.word_of_node[rows]
+
+    def _descent(self) -> tuple[np.ndarray, np.ndarray]:
+        """(child (nodes, k) intp, penalty (nodes, k)): -1 children point to their own node
+        with a penalty above any distance; a leaf's children are all itself (column 0 free)."""
+        if getattr(self, "_descent_tables", None) is None:
+            ch = self.children.astype(np.intp)
+            missing = ch < 0
+            own = np.broadcast_to(np.arange(len(ch))[:, None], ch.shape)
+            child = np.where(missing, own, ch)
+            big = 1 << 20 if self.binary else np.inf
+            penalty = np.where(missing, big, 0).astype(np.int32 if self.binary else np.float64)
+            penalty[missing.all(axis=1), 0] = 0  # a leaf stays where it is
+            self._descent_tables = (child, penalty)
+        return self._descent_tables
 
     def transform(self, descriptors: np.ndarray) -> BowVector:
         """One image's descriptors -> sparse L1-normalised TF-IDF :class:`BowVector`."""

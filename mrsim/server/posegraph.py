@@ -131,6 +131,75 @@ class GraphLoop:
         return self.a[0] != self.b[0]
 
 
+class _Estimates:
+    """``T_map_body`` by key: the latest solution, or the initial guess of keys not yet solved.
+
+    After an ISAM2 update nothing is copied out: an entry is fetched from ISAM2 when it is
+    first read (a server reads a few per update: each robot's first and latest keyframe), and
+    :meth:`all` fetches every stale entry at once.
+    """
+
+    def __init__(self) -> None:
+        self._T: list[np.ndarray] = []
+        self._stale: list[bool] = []
+        self._n_stale = 0
+        self._isam = None  # whose solution the stale entries are
+
+    def __len__(self) -> int:
+        return len(self._T)
+
+    def __getitem__(self, key: int) -> np.ndarray:
+        if self._stale[key]:
+            self._T[key] = self._isam.calculateEstimatePose3(key).matrix()
+            self._stale[key] = False
+            self._n_stale -= 1
+        return self._T[key]
+
+    def __setitem__(self, key: int, T: np.ndarray) -> None:
+        if self._stale[key]:
+            self._stale[key] = False
+            self._n_stale -= 1
+        self._T[key] = T
+
+    def append(self, T: np.ndarray) -> None:
+        self._T.append(T)
+        self._stale.append(False)
+
+    def from_isam(self, isam) -> None:
+        """Every key solved so far now reads from ``isam``'s current solution."""
+        self._isam = isam
+        self._stale = [True] * len(self._T)
+        self._n_stale = len(self._T)
+
+    def set_all(self, T: list[np.ndarray]) -> None:
+        self._T = list(T)
+        self._stale = [False] * len(self._T)
+        self._n_stale = 0
+
+    def all(self) -> list[np.ndarray]:
+        if self._n_stale > len(self._T) // 8:  # one bulk read beats many single ones
+            import gtsam
+
+            n_solved = len(self._stale) - self._stale[::-1].index(True) if self._n_stale else 0
+            rows = gtsam.utilities.extractPose3(self._isam.calculateEstimate())
+            T = _rows_to_T(rows[:n_solved])
+            for k in range(n_solved):
+                if self._stale[k]:
+                    self._T[k] = T[k]
+            self._stale = [False] * len(self._T)
+            self._n_stale = 0
+        return [self[k] for k in range(len(self._T))]
+
+
+def _rows_to_T(rows: np.ndarray) -> np.ndarray:
+    """gtsam ``extractPose3`` rows (N, 12: R row-major, then t) -> (N, 4, 4)."""
+    T = np.zeros((len(rows), 4, 4))
+    T[:, :3, :3] = rows[:, :9].reshape(-1, 3, 3)
+    T[:, :3, 3] = rows[:, 9:]
+    T[:, 3, 3] = 1.0
+    return T
+
+
 @dataclass
 class _Robot:
     name: Hashable
@@ -159,7 +228,7 @@ class MultiRobotPoseGraph:
         self._odom: list[tuple[int, int, np.ndarray, np.ndarray]] = []  # key_a, key_b, T, sigmas
         self._loops: list[GraphLoop] = []
         self._pcm: dict[tuple[Hashable, Hashable], tuple[IncrementalPcm, list[int]]] = {}
-        self._estimate: list[np.ndarray] = []  # by key: T_map_body, latest solution or guess
+        self._estimate = _Estimates()  # by key: T_map_body, latest solution or guess
         self._group_root: dict[Hashable, Hashable] = {}  # robot -> first robot of its group
         self._isam = None
         self._new_factors: list = []  # gtsam factors not yet given to ISAM2
@@ -246,7 +315,13 @@ class MultiRobotPoseGraph:
     # ---------------------------------------------------------------- output
 
     def optimize(self, final: bool = False) -> dict[NodeKey, np.ndarray]:
-        """Bring the estimate up to date; returns ``T_map_body`` of every keyframe.
+        """Bring the estimate up to date (:meth:`update`); returns ``T_map_body`` of every
+        keyframe."""
+        self.update(final)
+        return dict(zip(self._node, self._estimate.all()))
+
+    def update(self, final: bool = False) -> None:
+        """Bring the estimate up to date; read it with :meth:`pose` and :meth:`correction`.
 
         ``final`` runs one batch optimisation over the whole graph (LM, or GNC) whatever the
         optimizer, for the best final estimate.
@@ -262,7 +337,6 @@ class MultiRobotPoseGraph:
             self._batch_optimize()
         self._new_factors, self._new_keys = [], []
         self._regroup = self._loops_changed = False
-        return dict(zip(self._node, self._estimate))
 
     def pose(self, robot: Hashable, kf_id: int) -> np.ndarray:
         """``T_map_body`` of one keyframe from the latest :meth:`optimize` (or initial guess)."""
@@ -352,7 +426,7 @@ class MultiRobotPoseGraph:
         """
         robots = sorted(self._robots.values(), key=lambda r: r.order)
         links = [r for r in self._active_loops() if r.inter_robot]
-        est = self._estimate
+        est = self._estimate.all()
         placed: dict[Hashable, np.ndarray] = {}  # robot -> T_map_<its current frame>
         root_of: dict[Hashable, Hashable] = {}
         for rob in robots:
@@ -375,8 +449,7 @@ class MultiRobotPoseGraph:
                             root_of[there[0]] = rob.name
                             grown.append(there[0])
                 frontier = grown
-        for key, (robot, _) in enumerate(self._node):
-            est[key] = placed[robot] @ est[key]
+        self._estimate.set_all([placed[robot] @ est[key] for key, (robot, _) in enumerate(self._node)])
         self._group_root = root_of
         self._isam = None  # ISAM2 starts over with the full graph
 
@@ -401,12 +474,13 @@ class MultiRobotPoseGraph:
             graph.add(self._loop_factor(rec, robust=not gnc))
         return graph, n_known, active
 
-    def _values(self, keys):
+    def _values(self, keys, estimate=None):
         import gtsam
 
+        estimate = self._estimate if estimate is None else estimate
         values = gtsam.Values()
         for k in keys:
-            values.insert(k, gtsam.Pose3(self._estimate[k]))
+            values.insert(k, gtsam.Pose3(estimate[k]))
         return values
 
     def _update_isam2(self) -> None:
@@ -418,7 +492,7 @@ class MultiRobotPoseGraph:
             params.relinearizeSkip = 1
             self._isam = gtsam.ISAM2(params)
             graph = self._full_graph()[0]
-            values = self._values(range(len(self._node)))
+            values = self._values(range(len(self._node)), self._estimate.all())
             settle = True
         else:
             graph = gtsam.NonlinearFactorGraph()
@@ -432,7 +506,7 @@ class MultiRobotPoseGraph:
         if settle:  # let the relinearisation converge after a loop closure
             for _ in range(self.config.isam2_extra_updates):
                 self._isam.update()
-        self._read(self._isam.calculateEstimate())
+        self._estimate.from_isam(self._isam)
 
     def _batch_optimize(self) -> None:
         import gtsam
@@ -440,7 +514,7 @@ class MultiRobotPoseGraph:
         if not self._node:
             return
         graph, n_known, active = self._full_graph()
-        values = self._values(range(len(self._node)))
+        values = self._values(range(len(self._node)), self._estimate.all())
         if self.config.outlier_rejection == "gnc":
             params = gtsam.GncLMParams()
             params.setKnownInliers(list(range(n_known)))
@@ -464,11 +538,7 @@ class MultiRobotPoseGraph:
         rows = gtsam.utilities.extractPose3(values)  # (N, 12) by key: R row-major, then t
         if len(rows) != len(self._node):
             raise RuntimeError(f"solution holds {len(rows)} poses for {len(self._node)} keyframes")
-        T = np.zeros((len(rows), 4, 4))
-        T[:, :3, :3] = rows[:, :9].reshape(-1, 3, 3)
-        T[:, :3, 3] = rows[:, 9:]
-        T[:, 3, 3] = 1.0
-        self._estimate = list(T)
+        self._estimate.set_all(list(_rows_to_T(rows)))
 
     # ---------------------------------------------------------------- factors
 

@@ -174,7 +174,7 @@ class Server:
         )
 
     def optimise_and_correct(self) -> None:
-        self.graph.optimize()
+        self.graph.update()
         self.state.optimisations += 1
         for r in sorted(self.state.last_kf):
             self._seq += 1
@@ -196,7 +196,7 @@ class Server:
     def final_poses(self) -> dict[int, dict[int, np.ndarray]]:
         """Final estimate after a last optimisation: robot -> kf id -> T_map_body."""
         if self.state.keyframes:
-            self.graph.optimize(final=True)
+            self.graph.update(final=True)
         self.refresh_loop_status()
         out: dict[int, dict[int, np.ndarray]] = {}
         for (r, k) in self.state.keyframes:
