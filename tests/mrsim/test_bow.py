@@ -11,7 +11,6 @@ from mrsim.server import bow as bow_module
 from mrsim.server import vocab_build
 from mrsim.server.bow import BowDatabase, BowVector, Vocabulary, VocabularyError, l1_score
 
-SHIPPED = ("orb256", "brief256", "sift128")
 
 
 def _flip(desc: np.ndarray, p: float, rng) -> np.ndarray:
@@ -277,18 +276,25 @@ def test_damaged_files_are_vocabulary_errors(tmp_path, binary_vocab):
 # shipped vocabularies and building them
 
 
-@pytest.mark.parametrize("name", SHIPPED)
-def test_shipped_vocabularies_fit_their_descriptor(name):
+def _registered() -> list[str]:
+    import descriptors
+
+    return list(descriptors.default_registry().names())
+
+
+@pytest.mark.parametrize("name", _registered())
+def test_every_descriptor_ships_a_vocabulary_that_fits_it(name):
     import descriptors
 
     path = vocab_build.shipped_path(name)
+    assert path.is_file(), f"no shipped vocabulary for {name}"
     assert path.stat().st_size < 2.5e6
-    vocab = vocab_build.load_vocabulary(name)
+    vocab = Vocabulary.load(path)
     info = descriptors.default_registry().info(name)
     assert vocab.binary == info.binary
     assert vocab.row_width == (info.bits // 8 if info.binary else info.bits // 32)
     assert vocab.info["descriptor"] == name
-    limit = 8**5 if vocab.binary else 10**4
+    limit = vocab.branching**vocab.depth
     assert 0.6 * limit < vocab.n_words <= limit
 
 
