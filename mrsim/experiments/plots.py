@@ -16,6 +16,8 @@ from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from mrsim.experiments.store import atomic_path, labels, read_results
 
 DESCRIPTOR_ORDER = ("brief256", "orb256", "sift128", "hardnet64", "sosnet64", "hynet64",
@@ -104,8 +106,13 @@ def _panel_title(rate, loss, n_losses: int) -> str:
 
 
 def bandwidth_lines(df, metric: str, ylabel: str, *, scale: float = CM_PER_M,
-                    reference: str | None = None, reference_label: str = "", ylim=None):
-    """``metric`` (mean ± std over seeds) against link bandwidth, one line per series."""
+                    reference: str | None = None, reference_label: str = "", ylim=None,
+                    log_y: bool | str = False):
+    """``metric`` (mean ± std over seeds) against link bandwidth, one line per series.
+
+    ``log_y="auto"``: a log y axis when the values span more than ``LOG_Y_SPAN`` (one failing
+    descriptor would otherwise flatten the differences between the others).
+    """
     import matplotlib.pyplot as plt
 
     df = df[df[metric].notna()]
@@ -141,9 +148,32 @@ def bandwidth_lines(df, metric: str, ylabel: str, *, scale: float = CM_PER_M,
                     ax.set_ylabel(ylabel)
                 if ylim:
                     ax.set_ylim(*ylim)
+        if log_y == "auto":
+            values = df[metric].to_numpy(dtype=float) * scale
+            if reference and reference in df:
+                values = np.concatenate([values, df[reference].to_numpy(dtype=float) * scale])
+            values = values[np.isfinite(values) & (values > 0)]
+            log_y = len(values) > 0 and values.max() > LOG_Y_SPAN * values.min()
+        if log_y:
+            _log_y(axes[0][0])
         fig.tight_layout()
         _legend_below(fig, axes)
     return fig
+
+
+LOG_Y_SPAN = 6.0
+
+
+def _log_y(ax) -> None:
+    """Log y axis (shared by the panels) labelled with plain numbers: 2, 3, 5, 10, 20, 30..."""
+    from matplotlib.ticker import LogLocator, NullFormatter, ScalarFormatter
+
+    ax.set_yscale("log")
+    ax.yaxis.set_major_locator(LogLocator(base=10, subs=(1.0, 2.0, 3.0, 5.0)))
+    fmt = ScalarFormatter()
+    fmt.set_scientific(False)
+    ax.yaxis.set_major_formatter(fmt)
+    ax.yaxis.set_minor_formatter(NullFormatter())
 
 
 def _legend_below(fig, axes) -> None:
@@ -242,6 +272,9 @@ def pareto(df, metric: str = "ate_rmse_m_joint", cost: str = "uplink_kbps"):
                 linewidth=1.2, label="Pareto front")
         ax.set_xscale("log")
         ax.xaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
+        y = mean[metric].to_numpy(dtype=float)
+        if (y > 0).all() and y.max() > LOG_Y_SPAN * y.min():
+            _log_y(ax)
         ax.set_xlabel("uplink used per robot (kbit/s)")
         ax.set_ylabel("final ATE RMSE, merged map (cm)")
         ax.set_title("Accuracy against the bandwidth actually used (seed means)")
@@ -253,10 +286,10 @@ def pareto(df, metric: str = "ate_rmse_m_joint", cost: str = "uplink_kbps"):
 FIGURES = (
     ("ate_vs_bandwidth", lambda df: bandwidth_lines(
         df, "ate_rmse_m_joint", "final ATE RMSE, merged map (cm)",
-        reference="ate_rmse_m_joint_odom", reference_label="odometry only")),
+        reference="ate_rmse_m_joint_odom", reference_label="odometry only", log_y="auto")),
     ("online_ate_vs_bandwidth", lambda df: bandwidth_lines(
         df, "ate_rmse_m_joint_online", "online ATE RMSE, merged (cm)",
-        reference="ate_rmse_m_joint_odom", reference_label="odometry only")),
+        reference="ate_rmse_m_joint_odom", reference_label="odometry only", log_y="auto")),
     ("delivered_vs_bandwidth", lambda df: bandwidth_lines(
         df, "delivered_ratio", "keyframes delivered (%)", scale=100.0, ylim=(0, 105))),
     ("ate_heatmap", ate_heatmaps),
