@@ -174,3 +174,24 @@ def test_paper_methods_map_from_descriptor_names():
     assert paper_method("student64") == "+Ours"
     assert paper_method("hardnet64") == "+HardNet"
     assert paper_method("orb256") is None
+
+
+def _frame(ate_m: list[float]) -> pd.DataFrame:
+    n = len(ate_m)
+    return pd.DataFrame({
+        "series": ["a"] * n, "x": [64e3 * 4**i for i in range(n)],
+        "link_rate_bps": [64e3 * 4**i for i in range(n)], "keyframe_rate_hz": [7.0] * n,
+        "loss": [0.0] * n, "ate_rmse_m_joint": ate_m, "uplink_kbps": [50.0 * (i + 1) for i in range(n)],
+    })
+
+
+@pytest.mark.parametrize("ate_m, log", [([0.6, 0.1, 0.04, 0.035], True), ([0.06, 0.05, 0.04, 0.035], False)])
+def test_ate_axes_turn_logarithmic_only_for_a_wide_span(ate_m, log):
+    import matplotlib.pyplot as plt
+
+    from mrsim.experiments.plots import bandwidth_lines, pareto
+
+    df = _frame(ate_m)
+    for fig in (bandwidth_lines(df, "ate_rmse_m_joint", "ATE (cm)", log_y="auto"), pareto(df)):
+        assert fig.axes[0].get_yscale() == ("log" if log else "linear")
+        plt.close(fig)
