@@ -1,6 +1,6 @@
-# The headline study as run in the first session: experiments/bandwidth.yaml with one seed and
-# without hardnet64 (HardNet costs ~1.3 s of one CPU core per 650-feature keyframe, ~2.3 h of
-# feature extraction for these keyframe rates on mh123). 4 x 8 x 4 = 128 runs.
+# A cheaper cut of the headline study (the first session ran it): experiments/bandwidth.yaml
+# with one seed and without hardnet64 (HardNet-64 adds ~1 h of feature extraction for these
+# keyframe rates on mh123 on 2 cores). 4 x 8 x 4 = 128 runs.
 #   mrsim sweep experiments/bandwidth_1seed.yaml --out results/bandwidth_1seed
 #   mrsim plot results/bandwidth_1seed --tables --out experiments/results/bandwidth
 name: bandwidth_1seed

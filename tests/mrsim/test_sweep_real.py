@@ -57,3 +57,10 @@ def test_the_tiny_grid_runs_plots_and_reports(tmp_path):
     assert {"ate_vs_bandwidth.png", "pareto.png", "delivered_vs_bandwidth.png"} <= written
     page = write_report(tmp_path / "out" / "runs" / plan.runs[0].run_id, max_frames=20)
     assert "image/gif" in page.read_text()
+
+
+@pytest.mark.parametrize("path", sorted((ROOT / "experiments").glob("*.yaml")), ids=lambda p: p.name)
+def test_every_shipped_sweep_definition_plans(path):
+    plan = plan_sweep(load_sweep(path))
+    assert len(plan.runs) > 0
+    assert len({r.run_id for r in plan.runs}) == len(plan.runs) and plan.duplicates == 0
