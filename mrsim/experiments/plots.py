@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import pandas as pd
 
 from mrsim.experiments.store import atomic_path, labels, read_results
 
@@ -41,7 +42,7 @@ def prepare(df, extra_keys: Iterable[str] = ()):
 
     def series(row) -> str:
         name = row["label"] or str(row["descriptor"])
-        return ", ".join([name] + [f"{k}={_short(row[k])}" for k in extra])
+        return ", ".join([name] + [f"{k}={_short(row[k])}" for k in extra if not pd.isna(row[k])])
 
     df["series"] = df.apply(series, axis=1) if len(df) else []
     rate = df["link_rate_bps"].astype(float)
@@ -246,7 +247,7 @@ def pareto_front(points: Sequence[tuple[float, float]]) -> list[tuple[float, flo
 def pareto(df, metric: str = "ate_rmse_m_joint", cost: str = "uplink_kbps"):
     """ATE against the uplink rate actually used, one marker per configuration (seed mean)."""
     import matplotlib.pyplot as plt
-    from matplotlib.ticker import FuncFormatter
+    from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
 
     df = df[df[metric].notna() & df[cost].notna() & (df[cost] > 0)]
     if len(df) < 2:
@@ -271,7 +272,11 @@ def pareto(df, metric: str = "ate_rmse_m_joint", cost: str = "uplink_kbps"):
         ax.step([x for x, _ in front], [y for _, y in front], where="post", color="black",
                 linewidth=1.2, label="Pareto front")
         ax.set_xscale("log")
+        x = mean[cost].to_numpy(dtype=float)
+        subs = (1.0, 2.0, 5.0) if x.max() > 10 * x.min() else (1.0, 2.0, 3.0, 5.0, 7.0)
+        ax.xaxis.set_major_locator(LogLocator(base=10, subs=subs))
         ax.xaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
+        ax.xaxis.set_minor_formatter(NullFormatter())  # no crowded minor labels within a decade
         y = mean[metric].to_numpy(dtype=float)
         if (y > 0).all() and y.max() > LOG_Y_SPAN * y.min():
             _log_y(ax)

@@ -195,3 +195,11 @@ def test_ate_axes_turn_logarithmic_only_for_a_wide_span(ate_m, log):
     for fig in (bandwidth_lines(df, "ate_rmse_m_joint", "ATE (cm)", log_y="auto"), pareto(df)):
         assert fig.axes[0].get_yscale() == ("log" if log else "linear")
         plt.close(fig)
+
+
+def test_series_names_leave_out_keys_a_run_does_not_set(study):
+    df = pd.read_csv(study / "results.csv")
+    df["features.extra"] = [3000.0] + [float("nan")] * (len(df) - 1)
+    names = set(prepare(df, ["features.extra"])["series"])
+    assert not any("nan" in n for n in names)
+    assert any(n.endswith("features.extra=3000") for n in names)
