@@ -153,8 +153,7 @@ def bandwidth_lines(df, metric: str, ylabel: str, *, scale: float = CM_PER_M,
             values = df[metric].to_numpy(dtype=float) * scale
             if reference and reference in df:
                 values = np.concatenate([values, df[reference].to_numpy(dtype=float) * scale])
-            values = values[np.isfinite(values) & (values > 0)]
-            log_y = len(values) > 0 and values.max() > LOG_Y_SPAN * values.min()
+            log_y = _wide_span(values)
         if log_y:
             _log_y(axes[0][0])
         fig.tight_layout()
@@ -163,6 +162,12 @@ def bandwidth_lines(df, metric: str, ylabel: str, *, scale: float = CM_PER_M,
 
 
 LOG_Y_SPAN = 6.0
+
+
+def _wide_span(values: np.ndarray) -> bool:
+    """True when the finite positive ``values`` span more than ``LOG_Y_SPAN`` (log axis)."""
+    values = values[np.isfinite(values) & (values > 0)]
+    return len(values) > 0 and values.max() > LOG_Y_SPAN * values.min()
 
 
 def _log_y(ax) -> None:
@@ -277,8 +282,7 @@ def pareto(df, metric: str = "ate_rmse_m_joint", cost: str = "uplink_kbps"):
         ax.xaxis.set_major_locator(LogLocator(base=10, subs=subs))
         ax.xaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
         ax.xaxis.set_minor_formatter(NullFormatter())  # no crowded minor labels within a decade
-        y = mean[metric].to_numpy(dtype=float)
-        if (y > 0).all() and y.max() > LOG_Y_SPAN * y.min():
+        if _wide_span(mean[metric].to_numpy(dtype=float)):
             _log_y(ax)
         ax.set_xlabel("uplink used per robot (kbit/s)")
         ax.set_ylabel("final ATE RMSE, merged map (cm)")

@@ -202,6 +202,7 @@ class Vocabulary:
         self.info = dict(info or {})
         self._centres64 = _to_u64(self.centres) if self.binary else None
         self._sqnorm = None if self.binary else (self.centres * self.centres).sum(1)
+        self._descent_tables = None  # built by _descent() on first lookup
 
     # ---------------------------------------------------------------- properties
 
@@ -348,7 +349,7 @@ class Vocabulary:
     def _descent(self) -> tuple[np.ndarray, np.ndarray]:
         """(child (nodes, k) intp, penalty (nodes, k)): -1 children point to their own node
         with a penalty above any distance; a leaf's children are all itself (column 0 free)."""
-        if getattr(self, "_descent_tables", None) is None:
+        if self._descent_tables is None:
             ch = self.children.astype(np.intp)
             missing = ch < 0
             own = np.broadcast_to(np.arange(len(ch))[:, None], ch.shape)

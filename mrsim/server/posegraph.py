@@ -143,6 +143,7 @@ class _Estimates:
         self._T: list[np.ndarray] = []
         self._stale: list[bool] = []
         self._n_stale = 0
+        self._n_solved = 0  # keys 0 .. n_solved-1 are in ``_isam``'s solution
         self._isam = None  # whose solution the stale entries are
 
     def __len__(self) -> int:
@@ -155,12 +156,6 @@ class _Estimates:
             self._n_stale -= 1
         return self._T[key]
 
-    def __setitem__(self, key: int, T: np.ndarray) -> None:
-        if self._stale[key]:
-            self._stale[key] = False
-            self._n_stale -= 1
-        self._T[key] = T
-
     def append(self, T: np.ndarray) -> None:
         self._T.append(T)
         self._stale.append(False)
@@ -169,7 +164,7 @@ class _Estimates:
         """Every key solved so far now reads from ``isam``'s current solution."""
         self._isam = isam
         self._stale = [True] * len(self._T)
-        self._n_stale = len(self._T)
+        self._n_stale = self._n_solved = len(self._T)
 
     def set_all(self, T: list[np.ndarray]) -> None:
         self._T = list(T)
@@ -180,10 +175,9 @@ class _Estimates:
         if self._n_stale > len(self._T) // 8:  # one bulk read beats many single ones
             import gtsam
 
-            n_solved = len(self._stale) - self._stale[::-1].index(True) if self._n_stale else 0
             rows = gtsam.utilities.extractPose3(self._isam.calculateEstimate())
-            T = _rows_to_T(rows[:n_solved])
-            for k in range(n_solved):
+            T = _rows_to_T(rows[:self._n_solved])
+            for k in range(self._n_solved):
                 if self._stale[k]:
                     self._T[k] = T[k]
             self._stale = [False] * len(self._T)
