@@ -4,7 +4,10 @@ Per registered descriptor: parameters, ms to describe 500 patches/keypoints, and
 simulator keyframe (detect ~650 corners on a 752x480 frame - scikit-image's astronaut - then describe them), all on ONE CPU
 thread. Also the student/HardNet-64 ratios the issue asks about.
 
-    python benchmarks/bench_descriptors.py [--repeats N]
+    python benchmarks/bench_descriptors.py [--repeats N] [--batch-patches N]
+
+``--batch-patches`` overrides how many patches a CNN describes per forward pass (default
+``descriptors.cnn.BATCH_PATCHES``); compare 64 with 1024 to see the cache effect.
 """
 
 from __future__ import annotations
@@ -43,13 +46,21 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--corners", type=int, default=650)
+    parser.add_argument("--batch-patches", type=int, default=None)
     args = parser.parse_args()
+    if args.batch_patches is not None:
+        import descriptors.cnn
+
+        descriptors.cnn.BATCH_PATCHES = max(1, args.batch_patches)
     torch.set_num_threads(1)
     cv2.setNumThreads(1)
     image = cv2.resize(sample_image("astronaut"), (752, 480), interpolation=cv2.INTER_AREA)
     registry = default_registry()
+    import descriptors.cnn
+
     print(f"one CPU thread (torch {torch.get_num_threads()}, OpenCV {cv2.getNumThreads()}); "
-          f"frame 752x480, {args.corners} corners requested")
+          f"frame 752x480, {args.corners} corners requested; "
+          f"{descriptors.cnn.BATCH_PATCHES} patches per forward pass")
     print(f"{'descriptor':<22}{'bits':>6}{'params':>11}{'ms/500':>9}{'detect ms':>11}{'describe ms':>13}{'kept':>6}")
     ms500 = {}
     params = {}

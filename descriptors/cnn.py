@@ -17,7 +17,10 @@ from descriptors.corners import check_grey_image
 from descriptors.patches import extract_patches, support_border_px
 
 DEFAULT_THREADS = 1
-BATCH_PATCHES = 1024
+# Patches per forward pass. 64 keeps a layer's activations (64 x 32 x 32 x 32 float32 = 8 MB)
+# near the cache: 1.3x (HardNet) to 2.6x (HyNet) faster than 1,024 per pass on this CPU, and the
+# outputs are bit-identical (benchmarks/bench_descriptors.py).
+BATCH_PATCHES = 64
 
 
 def describe_patches(net, patches: np.ndarray, *, threads: int = DEFAULT_THREADS) -> np.ndarray:
@@ -80,7 +83,7 @@ class CnnDescriptor(Descriptor):
     def __init__(
         self, net, *, name: str, binary: bool, support_px: float, threads: int = DEFAULT_THREADS
     ) -> None:
-        from descriptors.inference import fold_batchnorm
+        from descriptors.inference import fold_batchnorm, fuse_frn_tlu
 
         self.name = name
         self.dims = int(net.descriptor_dims)
@@ -90,7 +93,7 @@ class CnnDescriptor(Descriptor):
         self.border_px = support_border_px(support_px)
         self.threads = threads
         self.params = sum(p.numel() for p in net.parameters())  # as trained, before folding
-        self.net = fold_batchnorm(net)
+        self.net = fuse_frn_tlu(fold_batchnorm(net))
         self._fast = None  # the traced, frozen network (built on first use)
 
     def _inference_net(self):

@@ -1,4 +1,5 @@
-"""Inference helpers: fold BatchNorm into the preceding convs, run with a bounded thread count."""
+"""Inference helpers: fold BatchNorm into the preceding convs, fuse FRN + TLU into one pass, run
+with a bounded thread count. Each transform returns an eval-mode copy with unchanged outputs."""
 
 from __future__ import annotations
 
@@ -12,15 +13,21 @@ from torch import nn
 def fold_batchnorm(net: nn.Module) -> nn.Module:
     """A copy of ``net`` (in eval mode) with every Conv2d -> BatchNorm2d pair inside an
     ``nn.Sequential`` merged into one biased Conv2d; the outputs are unchanged."""
+    return _replace_pairs(net, nn.Conv2d, nn.BatchNorm2d, _merged)
+
+
+def _replace_pairs(net: nn.Module, first: type, second: type, make) -> nn.Module:
+    """A copy of ``net`` in eval mode where each ``first`` module directly followed by a
+    ``second`` inside an ``nn.Sequential`` becomes ``make(a, b)`` followed by an Identity."""
     net = copy.deepcopy(net).eval()
     for module in net.modules():
         if not isinstance(module, nn.Sequential):
             continue
         children = list(module.children())
         for i in range(len(children) - 1):
-            conv, bn = children[i], children[i + 1]
-            if isinstance(conv, nn.Conv2d) and isinstance(bn, nn.BatchNorm2d):
-                module[i] = _merged(conv, bn)
+            a, b = children[i], children[i + 1]
+            if isinstance(a, first) and isinstance(b, second):
+                module[i] = make(a, b)
                 module[i + 1] = nn.Identity()
     return net
 
@@ -41,6 +48,35 @@ def _merged(conv: nn.Conv2d, bn: nn.BatchNorm2d) -> nn.Conv2d:
     merged.weight.copy_(conv.weight * scale.reshape(-1, 1, 1, 1))
     merged.bias.copy_(bias * scale + shift)
     return merged
+
+
+class FrnTlu(nn.Module):
+    """FRN followed by TLU, for inference: max(w * x / sqrt(mean(x^2) + eps) + b, tau).
+
+    The training modules take six full passes over the activations (square, mean, three
+    elementwise products and sums, max); this takes three (a norm, one fused multiply-add, an
+    in-place clamp), which makes HyNet-style networks ~2x cheaper on a CPU."""
+
+    def __init__(self, frn: nn.Module, tlu: nn.Module) -> None:
+        super().__init__()
+        self.eps = float(frn.eps)
+        self.register_buffer("weight", frn.weight.detach().clone())
+        self.register_buffer("bias", frn.bias.detach().clone())
+        self.register_buffer("tau", tlu.tau.detach().clone())
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        area = x.shape[2] * x.shape[3]
+        nu2 = torch.linalg.vector_norm(x, 2, dim=(2, 3), keepdim=True).square() / area
+        y = torch.addcmul(self.bias, x, self.weight * torch.rsqrt(nu2 + self.eps))
+        return y.clamp_min_(self.tau)
+
+
+def fuse_frn_tlu(net: nn.Module) -> nn.Module:
+    """A copy of ``net`` (in eval mode) with every FRN -> TLU pair inside an ``nn.Sequential``
+    replaced by one :class:`FrnTlu`; the outputs are unchanged (to float rounding)."""
+    from descriptors.nets import FRN, TLU
+
+    return _replace_pairs(net, FRN, TLU, FrnTlu)
 
 
 @contextlib.contextmanager

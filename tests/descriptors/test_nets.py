@@ -5,7 +5,7 @@ torch = pytest.importorskip("torch")
 
 from descriptors import DescriptorError, DescriptorRegistry, detect_corners  # noqa: E402
 from descriptors.cnn import load_cnn_descriptor, pack_signs  # noqa: E402
-from descriptors.inference import fold_batchnorm  # noqa: E402
+from descriptors.inference import FrnTlu, fold_batchnorm, fuse_frn_tlu  # noqa: E402
 from descriptors.nets import build_net, count_parameters  # noqa: E402
 from descriptors.weights import WeightsInfo, load_weights, save_weights  # noqa: E402
 
@@ -123,3 +123,30 @@ def test_cnn_descriptor_contract(tmp_path, image):
 def test_cnn_descriptor_missing_weights(tmp_path):
     with pytest.raises(DescriptorError, match="absent.pt"):
         load_cnn_descriptor(tmp_path / "absent.pt", binary=True)
+
+
+def test_fuse_frn_tlu_keeps_outputs():
+    net = build_net("hynet", 64)
+    with torch.no_grad():  # non-trivial FRN affine parameters and TLU thresholds
+        for name, p in net.named_parameters():
+            if name.endswith(("weight", "bias", "tau")) and p.ndim == 4 and p.shape[2:] == (1, 1):
+                p.copy_(torch.randn_like(p) * 0.5 + (1.0 if name.endswith("weight") else 0.0))
+    net.eval()
+    fused = fuse_frn_tlu(net)
+    assert sum(isinstance(m, FrnTlu) for m in fused.modules()) == 7  # the input + 6 convs
+    x = torch.rand(9, 1, 32, 32) * 255
+    with torch.no_grad():
+        torch.testing.assert_close(fused(x), net(x), atol=1e-5, rtol=1e-4)
+    assert not any(isinstance(m, FrnTlu) for m in net.modules())  # the original is untouched
+
+
+def test_describe_patches_independent_of_batch_size(monkeypatch):
+    import numpy as np
+
+    from descriptors import cnn
+
+    net = fuse_frn_tlu(fold_batchnorm(build_net("hynet", 64)))
+    patches = np.random.default_rng(3).integers(0, 256, (150, 32, 32), dtype=np.uint8)
+    whole = cnn.describe_patches(net, patches)
+    monkeypatch.setattr(cnn, "BATCH_PATCHES", 16)
+    np.testing.assert_allclose(cnn.describe_patches(net, patches), whole, atol=1e-5)
