@@ -44,7 +44,8 @@ def _sweep(args: argparse.Namespace) -> int:
 
     report = run_sweep(plan, args.out, workers=args.workers, scheduler=args.scheduler,
                        force=args.force)
-    print(f"sweep {plan.spec.name}: {report.total} runs — {report.finished} finished now, "
+    again = f" ({report.stale} of them again: assets changed)" if report.stale else ""
+    print(f"sweep {plan.spec.name}: {report.total} runs — {report.finished} finished now{again}, "
           f"{report.skipped} already finished, {len(report.failed)} failed "
           f"({report.wall_s:.1f} s); results: {report.results[0]}")
     for run_id, error in report.failed[:10]:
@@ -55,13 +56,16 @@ def _sweep(args: argparse.Namespace) -> int:
 
 
 def _dry_run(plan, out: Path) -> int:
+    from mrsim.experiments.executor import assets_by_descriptor, scenario_assets
     from mrsim.experiments.store import RunStore
 
     store = RunStore(out)
+    assets_of = assets_by_descriptor(scenario_assets)
     done = 0
     for run in plan.runs:
-        finished = store.is_finished(run.run_id)
+        finished = store.is_finished(run.run_id, assets_of(run.scenario))
         done += finished
-        print(f"{'done' if finished else 'todo'} {run.run_id} {run.point.describe()}")
+        state = "done" if finished else ("stale" if store.is_finished(run.run_id) else "todo")
+        print(f"{state:<5} {run.run_id} {run.point.describe()}")
     print(f"sweep {plan.spec.name}: {len(plan.runs)} runs, {done} finished in {out}")
     return 0

@@ -38,6 +38,7 @@ from mrsim.experiments.store import ERROR, RECORD, SUMMARY, RunStore, result_row
 from mrsim.experiments.sweep import Pairs, SweepPlan
 
 Runner = Callable[[Any, Path], dict]  # (scenario, out_dir) -> summary; writes the run's files
+Assets = Callable[[Any], dict]  # scenario -> digests of the data files its results depend on
 
 
 def scenario_runner(scenario: Any, out_dir: Path) -> dict:
@@ -47,12 +48,36 @@ def scenario_runner(scenario: Any, out_dir: Path) -> dict:
     return run_scenario(scenario, out_dir, quiet=True).summary
 
 
+def scenario_assets(scenario: Any) -> dict:
+    """Digests of the shipped data a run reads besides its configuration: the descriptor's
+    vocabulary and (CNN descriptors) its weights. A finished run is reused only while these
+    are unchanged, so rebuilding a vocabulary or retraining a network re-runs its runs."""
+    from mrsim.robot.features import weights_token
+    from mrsim.server.vocab_build import vocabulary_token
+
+    name = scenario.descriptor
+    return {"vocabulary": vocabulary_token(name), "weights": weights_token(name)}
+
+
+def assets_by_descriptor(assets: Assets) -> Assets:
+    seen: dict[str, dict] = {}
+
+    def lookup(scenario: Any) -> dict:
+        key = scenario.descriptor
+        if key not in seen:
+            seen[key] = dict(assets(scenario))
+        return seen[key]
+
+    return lookup
+
+
 @dataclass(frozen=True)
 class RunTask:
     run_id: str
     point: Pairs
     label: str
     scenario: Any
+    assets: dict | None = None  # recorded in run.json; see scenario_assets
 
 
 @dataclass(frozen=True)
@@ -74,8 +99,11 @@ def execute(task: RunTask, runner: Runner, stage: Path) -> RunOutcome:
     record = {
         "run": task.run_id, "point": dict(task.point), "label": task.label,
         "scenario": task.scenario.to_dict(), "host": platform.node(), "pid": os.getpid(),
+        "assets": task.assets,
     }
     try:
+        if runner is scenario_runner and task.assets is not None:
+            _check_assets(task)
         summary = runner(task.scenario, stage)
     except Exception as exc:  # noqa: BLE001 - a failed run is data; the sweep goes on
         wall_s = time.perf_counter() - t0
@@ -88,6 +116,18 @@ def execute(task: RunTask, runner: Runner, stage: Path) -> RunOutcome:
     if not (stage / SUMMARY).is_file():
         write_json(stage / SUMMARY, summary)
     return RunOutcome(task.run_id, True, wall_s, stage=str(stage))
+
+
+def _check_assets(task: RunTask) -> None:
+    """The worker reads the vocabulary and weights the sweep expects (a cluster worker with
+    another checkout, or a vocabulary rebuilt during the sweep, would record wrong results)."""
+    here = scenario_assets(task.scenario)
+    if here != task.assets:
+        raise MrsimError(
+            f"descriptor '{task.scenario.descriptor}': this worker ({platform.node()}) has "
+            f"assets {here}, the sweep expects {task.assets}; give every worker the same "
+            "vocabularies and weights"
+        )
 
 
 def execute_remote(task: RunTask, runner: Runner) -> RunOutcome:
@@ -306,6 +346,7 @@ class SweepReport:
     failed: tuple[tuple[str, str], ...]  # (run id, one-line error)
     results: tuple[Path, ...]
     wall_s: float
+    stale: int = 0  # finished earlier with other assets (vocabulary, weights): run again
 
     @property
     def ok(self) -> bool:
@@ -315,13 +356,16 @@ class SweepReport:
 def run_sweep(
     plan: SweepPlan, out_dir: str | os.PathLike, *, workers: int | None = None,
     scheduler: str | None = None, force: bool = False, runner: Runner | None = None,
-    progress: TextIO | None = None, results_every_s: float = 2.0,
+    assets: Assets | None = None, progress: TextIO | None = None, results_every_s: float = 2.0,
 ) -> SweepReport:
     """Run every unfinished run of ``plan`` into ``out_dir``; see the module docstring.
 
-    ``runner`` defaults to :func:`scenario_runner`; ``progress`` to ``sys.stderr``.
+    ``runner`` defaults to :func:`scenario_runner`, ``assets`` to :func:`scenario_assets` (a
+    finished run whose recorded assets differ is stale and runs again), ``progress`` to
+    ``sys.stderr``.
     """
     runner = runner or scenario_runner
+    assets_of = assets_by_descriptor(assets or scenario_assets)
     from mrsim.experiments.progress import Progress
 
     t0 = time.perf_counter()
@@ -336,11 +380,15 @@ def run_sweep(
         )
         rows: dict[str, dict] = {}
         todo = []
+        stale = 0
         for run in plan.runs:
-            if store.is_finished(run.run_id):
+            run_assets = assets_of(run.scenario)
+            if store.is_finished(run.run_id, run_assets):
                 rows[run.run_id] = result_row(store.read(run.run_id))
             else:
-                todo.append(RunTask(run.run_id, run.point.values, run.label, run.scenario))
+                stale += store.is_finished(run.run_id)
+                todo.append(RunTask(run.run_id, run.point.values, run.label, run.scenario,
+                                    run_assets))
         order = [r.run_id for r in plan.runs]
 
         def write_results() -> tuple[Path, ...]:
@@ -348,7 +396,7 @@ def run_sweep(
 
         results = write_results()
         failed: list[tuple[str, str]] = []
-        bar = Progress(len(plan.runs), done=len(rows), stream=progress or sys.stderr)
+        bar = Progress(len(plan.runs), done=len(rows), stale=stale, stream=progress or sys.stderr)
         if todo:
             backend = (DaskBackend(runner, scheduler) if scheduler
                        else LocalBackend(runner, store, workers or os.cpu_count() or 1))
@@ -372,7 +420,7 @@ def run_sweep(
     return SweepReport(
         total=len(plan.runs), skipped=len(plan.runs) - len(todo),
         finished=len(todo) - len(failed), failed=tuple(failed), results=results,
-        wall_s=time.perf_counter() - t0,
+        wall_s=time.perf_counter() - t0, stale=stale,
     )
 
 

@@ -20,7 +20,7 @@ def format_eta(seconds: float | None) -> str:
 class Progress:
     """Runs done / total, failures and ETA; ``done`` counts runs finished before this start."""
 
-    def __init__(self, total: int, *, done: int = 0, stream: TextIO):
+    def __init__(self, total: int, *, done: int = 0, stale: int = 0, stream: TextIO):
         self.total, self.done, self.failed = total, done, 0
         self._first_done = done
         self._t0 = time.monotonic()
@@ -32,7 +32,8 @@ class Progress:
             self._bar = tqdm(total=total, initial=done, unit="run", desc="sweep",
                              file=stream, dynamic_ncols=True)
         else:
-            print(f"sweep: {total} runs, {done} already finished, {total - done} to run",
+            again = f" ({stale} again: their vocabulary or weights changed)" if stale else ""
+            print(f"sweep: {total} runs, {done} already finished, {total - done} to run{again}",
                   file=stream, flush=True)
 
     def eta_s(self) -> float | None:

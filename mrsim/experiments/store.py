@@ -4,7 +4,8 @@ Layout of ``DIR``::
 
     sweep.json                 the sweep definition and its fingerprint (the runs it holds)
     results.csv, results.parquet   one row per finished run of the sweep (rebuilt atomically)
-    runs/<hash>/summary.json   a finished run (with run.json and the run's own files)
+    runs/<hash>/summary.json   a finished run (with run.json and the run's own files; run.json
+                               records the digests of the vocabulary and weights it used)
     runs/<hash>/error.txt      a failed run (no summary.json: it runs again next time)
     runs/.stage-<hash>-*/      a run in progress; left over only by a killed sweep
 
@@ -67,6 +68,13 @@ class RunRecord:
     summary: dict
     scenario: dict
     loop_counts: dict | None = None  # accepted loops by kind, from loops.csv when it exists
+
+
+def _assets_in(run_dir: Path) -> dict | None:
+    try:
+        return json.loads((run_dir / RECORD).read_text()).get("assets")
+    except (OSError, ValueError):
+        return None
 
 
 def count_loops(path: Path) -> dict | None:
@@ -141,8 +149,16 @@ class RunStore:
     def run_dir(self, run_id: str) -> Path:
         return self.runs_dir / run_id
 
-    def is_finished(self, run_id: str) -> bool:
-        return (self.run_dir(run_id) / SUMMARY).is_file()
+    def is_finished(self, run_id: str, assets: Mapping[str, Any] | None = None) -> bool:
+        """The run finished; with ``assets``, also with exactly these recorded assets (a run
+        recorded without them, or with others, is stale)."""
+        d = self.run_dir(run_id)
+        if not (d / SUMMARY).is_file():
+            return False
+        return assets is None or self.recorded_assets(run_id) == dict(assets)
+
+    def recorded_assets(self, run_id: str) -> dict | None:
+        return _assets_in(self.run_dir(run_id))
 
     def new_stage(self, run_id: str) -> Path:
         stage = self.runs_dir / f"{STAGE_PREFIX}{run_id}-{uuid.uuid4().hex[:8]}"
@@ -150,13 +166,21 @@ class RunStore:
         return stage
 
     def commit(self, stage: Path, run_id: str) -> Path:
-        """Move a complete stage folder into place (replacing an earlier failed attempt)."""
+        """Move a complete stage folder into place, replacing an earlier failed attempt or a
+        stale run (other assets); a run finished meanwhile with the same assets is kept. The
+        old folder is renamed away before the new one takes its place, so a crash in between
+        leaves the old run in a stage folder (cleaned next time), never a half-written one."""
         final = self.run_dir(run_id)
         if final.exists():
-            if (final / SUMMARY).is_file():  # finished meanwhile: keep the first
-                shutil.rmtree(stage, ignore_errors=True)
+            new_assets = _assets_in(stage)
+            if (final / SUMMARY).is_file() and self.recorded_assets(run_id) == new_assets:
+                shutil.rmtree(stage, ignore_errors=True)  # finished meanwhile: keep the first
                 return final
-            shutil.rmtree(final)
+            old = self.runs_dir / f"{STAGE_PREFIX}{run_id}-old-{uuid.uuid4().hex[:8]}"
+            os.rename(final, old)
+            os.rename(stage, final)
+            shutil.rmtree(old, ignore_errors=True)
+            return final
         os.rename(stage, final)
         return final
 

@@ -179,19 +179,36 @@ def cache_path(descriptor_name: str) -> Path:
     return cache_root() / "vocab" / d[:2] / f"{d}.npz"
 
 
-def load_vocabulary(descriptor_name: str) -> Vocabulary:
-    """The shipped vocabulary of a descriptor, else the cached one; else a VocabularyError."""
+def vocabulary_path(descriptor_name: str) -> Path | None:
+    """The file :func:`load_vocabulary` reads: the shipped one, else the cached one."""
     for path in (shipped_path(descriptor_name), cache_path(descriptor_name)):
         if path.is_file():
-            vocab = Vocabulary.load(path)
-            trained_for = vocab.info.get("descriptor")
-            if trained_for != descriptor_name:
-                raise VocabularyError(
-                    f"vocabulary file {path} was trained for descriptor '{trained_for}', "
-                    f"not '{descriptor_name}'"
-                )
-            return vocab
-    raise VocabularyError(
-        f"no vocabulary for descriptor '{descriptor_name}': build it with "
-        f"`mrsim vocab build --descriptor {descriptor_name}`"
-    )
+            return path
+    return None
+
+
+def vocabulary_token(descriptor_name: str) -> str | None:
+    """Digest of the vocabulary file a run of this descriptor reads (None when there is none),
+    so a sweep never reuses runs made with another vocabulary."""
+    import hashlib
+
+    path = vocabulary_path(descriptor_name)
+    return None if path is None else hashlib.sha256(path.read_bytes()).hexdigest()[:16]
+
+
+def load_vocabulary(descriptor_name: str) -> Vocabulary:
+    """The shipped vocabulary of a descriptor, else the cached one; else a VocabularyError."""
+    path = vocabulary_path(descriptor_name)
+    if path is None:
+        raise VocabularyError(
+            f"no vocabulary for descriptor '{descriptor_name}': build it with "
+            f"`mrsim vocab build --descriptor {descriptor_name}`"
+        )
+    vocab = Vocabulary.load(path)
+    trained_for = vocab.info.get("descriptor")
+    if trained_for != descriptor_name:
+        raise VocabularyError(
+            f"vocabulary file {path} was trained for descriptor '{trained_for}', "
+            f"not '{descriptor_name}'"
+        )
+    return vocab

@@ -80,6 +80,55 @@ def test_running_again_skips_finished_runs(tmp_path):
     assert {p: p.stat().st_mtime_ns for p in mtimes} == mtimes
 
 
+def test_runs_made_with_other_assets_run_again(tmp_path):
+    plan = _plan(tmp_path, GRID.replace("[1, 2]", "[1]"))
+    out = tmp_path / "out"
+    old = {"vocabulary": "aaaa", "weights": None}
+    new = {"vocabulary": "bbbb", "weights": None}
+    assert _run(plan, out, assets=lambda sc: old).finished == 6
+    store = RunStore(out)
+    assert all(store.recorded_assets(r.run_id) == old for r in plan.runs)
+    # only brief256's vocabulary changes: its 3 runs are stale, orb256's are kept
+    mixed = lambda sc: new if sc.descriptor == "brief256" else old  # noqa: E731
+    stream = io.StringIO()
+    again = run_sweep(plan, out, runner=fake_runner, assets=mixed, progress=stream, workers=2)
+    assert (again.stale, again.finished, again.skipped) == (3, 3, 3)
+    assert "(3 again: their vocabulary or weights changed)" in stream.getvalue()
+    for r in plan.runs:
+        assert store.recorded_assets(r.run_id) == mixed(r.scenario)
+    assert not list((out / "runs").glob(".stage-*"))  # the stale folders were replaced
+    assert len(pd.read_csv(out / "results.csv")) == 6
+    assert _run(plan, out, assets=mixed).skipped == 6
+
+
+def test_a_run_recorded_without_assets_is_stale(tmp_path):
+    plan = _plan(tmp_path, GRID.replace("[1, 2]", "[1]"))
+    out = tmp_path / "out"
+    _run(plan, out, assets=lambda sc: {"vocabulary": "v"})
+    legacy = out / "runs" / plan.runs[0].run_id / "run.json"
+    record = json.loads(legacy.read_text())
+    del record["assets"]
+    legacy.write_text(json.dumps(record))
+    report = _run(plan, out, assets=lambda sc: {"vocabulary": "v"})
+    assert (report.stale, report.finished) == (1, 1)
+
+
+def test_a_worker_with_other_assets_fails_the_run_clearly(tmp_path):
+    from mrsim.experiments import executor
+
+    run = _plan(tmp_path, GRID.replace("[1, 2]", "[1]")).runs[0]
+    task = executor.RunTask(run.run_id, run.point.values, run.label, run.scenario,
+                            {"vocabulary": "not-this-one", "weights": None})
+    stage = tmp_path / "stage"
+    stage.mkdir()
+    outcome = executor.execute(task, executor.scenario_runner, stage)
+    assert not outcome.ok
+    assert outcome.error.startswith("MrsimError: descriptor 'orb256': this worker")
+    assert "the sweep expects {'vocabulary': 'not-this-one'" in outcome.error
+    here = executor.scenario_assets(run.scenario)
+    assert len(here["vocabulary"]) == 16 and here["weights"] is None  # orb256: shipped, no net
+
+
 def test_a_failing_run_is_recorded_and_the_sweep_goes_on(tmp_path):
     plan = _plan(tmp_path, GRID.replace("[1, 2]", "[1, 13]"))
     report = _run(plan, tmp_path / "out")
