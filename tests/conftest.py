@@ -10,6 +10,17 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 
+try:  # property tests: no per-example time limit (a loaded CI machine is not a failure) and a
+    # fixed example sequence, so a run that passes passes again; HYPOTHESIS_PROFILE=explore
+    # draws fresh examples.
+    from hypothesis import settings
+
+    settings.register_profile("mrsim", deadline=None, derandomize=True, print_blob=True)
+    settings.register_profile("explore", deadline=None)
+    settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "mrsim"))
+except ImportError:  # hypothesis is in the test extra; tests that need it import it themselves
+    pass
+
 
 def shared_data_dir() -> Path:
     env = os.environ.get("MRSIM_SHARED_DATA")
