@@ -40,11 +40,17 @@ def prepare(df, extra_keys: Iterable[str] = ()):
     extra = [k for k in extra_keys if k in df.columns and k not in PLOTTED_KEYS
              and df[k].nunique(dropna=False) > 1]
 
-    def series(row) -> str:
-        name = row["label"] or str(row["descriptor"])
-        return ", ".join([name] + [f"{k}={_short(row[k])}" for k in extra if not pd.isna(row[k])])
+    head = [lab or str(d) for lab, d in zip(df["label"], df["descriptor"])]
+    # a key names a series only where it varies among the runs of that label or descriptor
+    # (a labelled configuration such as "ccm-like" already says what it sets)
+    varying = {k: df.groupby(pd.Series(head, index=df.index))[k].transform(
+        lambda col: col.nunique(dropna=False) > 1) for k in extra} if len(df) else {}
 
-    df["series"] = df.apply(series, axis=1) if len(df) else []
+    def series(i, name) -> str:
+        return ", ".join([name] + [f"{k}={_short(df.at[i, k])}" for k in extra
+                                   if varying[k].at[i] and not pd.isna(df.at[i, k])])
+
+    df["series"] = [series(i, name) for i, name in zip(df.index, head)] if len(df) else []
     rate = df["link_rate_bps"].astype(float)
     finite = rate[rate.apply(math.isfinite)]
     df["x"] = rate.where(rate.apply(math.isfinite), unlimited_x(finite.max() if len(finite) else None))
@@ -250,46 +256,66 @@ def pareto_front(points: Sequence[tuple[float, float]]) -> list[tuple[float, flo
 
 
 def pareto(df, metric: str = "ate_rmse_m_joint", cost: str = "uplink_kbps"):
-    """ATE against the uplink rate actually used, one marker per configuration (seed mean)."""
+    """ATE against the uplink rate actually used, one marker per configuration (seed mean);
+    one panel per scenario when the sweep varies it (single- and multi-robot runs apart)."""
     import matplotlib.pyplot as plt
-    from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
 
     df = df[df[metric].notna() & df[cost].notna() & (df[cost] > 0)]
     if len(df) < 2:
         return None
-    keys = [k for k in ("series", "link_rate_bps", "keyframe_rate_hz", "loss") if k in df]
+    keys = [k for k in ("scenario", "series", "link_rate_bps", "keyframe_rate_hz", "loss") if k in df]
     mean = df.groupby(keys, dropna=False)[[metric, cost]].mean().reset_index()
+    scenarios = list(dict.fromkeys(df["scenario"].dropna())) if "scenario" in df else []  # sweep order
+    panels = [(sc, mean[mean["scenario"] == sc]) for sc in scenarios] if len(scenarios) > 1 else [(None, mean)]
     rates = sorted(mean["keyframe_rate_hz"].dropna().unique()) if "keyframe_rate_hz" in mean else []
     marker = {r: "osD^v<>p*h"[i % 10] for i, r in enumerate(rates)}
+    colour = colours(mean["series"])
     with plt.rc_context(STYLE):
-        fig, ax = plt.subplots(figsize=(6.8, 4.2))
-        colour = colours(mean["series"])
+        n = len(panels)
+        fig, axes = plt.subplots(1, n, figsize=(6.8 if n == 1 else 3.1 * n + 1.0, 4.2),
+                                 sharey=True, squeeze=False)
+        for ax, (scenario, part) in zip(axes[0], panels):
+            for name in series_order(part["series"]):
+                g = part[part["series"] == name]
+                for rate, h in (g.groupby("keyframe_rate_hz") if rates else [(None, g)]):
+                    ax.scatter(h[cost], h[metric] * CM_PER_M, color=colour[name], s=30,
+                               alpha=0.85, marker=marker.get(rate, "o"), edgecolors="none")
+            front = pareto_front(list(zip(part[cost], part[metric] * CM_PER_M)))
+            ax.step([x for x, _ in front], [y for _, y in front], where="post", color="black",
+                    linewidth=1.2, marker="o", markersize=9, markerfacecolor="none")
+            _kbps_axis(ax, part[cost].to_numpy(dtype=float))
+            ax.set_xlabel("uplink used per robot (kbit/s)")
+            if scenario is not None:
+                ax.set_title(str(scenario))
+        if _wide_span(mean[metric].to_numpy(dtype=float)):
+            _log_y(axes[0][0])
+        axes[0][0].set_ylabel("final ATE RMSE, merged map (cm)")
         for name in series_order(mean["series"]):
-            g = mean[mean["series"] == name]
-            for rate, h in (g.groupby("keyframe_rate_hz") if rates else [(None, g)]):
-                ax.scatter(h[cost], h[metric] * CM_PER_M, color=colour[name], s=30, alpha=0.85,
-                           marker=marker.get(rate, "o"), edgecolors="none")
-            ax.plot([], [], color=colour[name], linewidth=6, label=name)  # a colour swatch
+            axes[0][-1].plot([], [], color=colour[name], linewidth=6, label=name)  # swatches
         if len(rates) > 1:
             for rate in rates:
-                ax.scatter([], [], color="0.4", marker=marker[rate], label=f"{rate:g} Hz keyframes")
-        front = pareto_front(list(zip(mean[cost], mean[metric] * CM_PER_M)))
-        ax.step([x for x, _ in front], [y for _, y in front], where="post", color="black",
-                linewidth=1.2, label="Pareto front")
-        ax.set_xscale("log")
-        x = mean[cost].to_numpy(dtype=float)
-        subs = (1.0, 2.0, 5.0) if x.max() > 10 * x.min() else (1.0, 2.0, 3.0, 5.0, 7.0)
-        ax.xaxis.set_major_locator(LogLocator(base=10, subs=subs))
-        ax.xaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
-        ax.xaxis.set_minor_formatter(NullFormatter())  # no crowded minor labels within a decade
-        if _wide_span(mean[metric].to_numpy(dtype=float)):
-            _log_y(ax)
-        ax.set_xlabel("uplink used per robot (kbit/s)")
-        ax.set_ylabel("final ATE RMSE, merged map (cm)")
-        ax.set_title("Accuracy against the bandwidth actually used (seed means)")
-        ax.legend(loc="center left", bbox_to_anchor=(1.01, 0.5), frameon=False)
+                axes[0][-1].scatter([], [], color="0.4", marker=marker[rate],
+                                    label=f"{rate:g} Hz keyframes")
+        axes[0][-1].plot([], [], color="black", linewidth=1.2, marker="o", markersize=9,
+                         markerfacecolor="none", label="Pareto front")
+        fig.suptitle("Accuracy against the bandwidth actually used (seed means)", fontsize=10)
+        axes[0][-1].legend(loc="center left", bbox_to_anchor=(1.02, 0.5), frameon=False)
         fig.tight_layout()
     return fig
+
+
+def _kbps_axis(ax, kbps: np.ndarray) -> None:
+    """Log x axis labelled in plain numbers: 1-2-5 per decade over a wide span, denser within
+    a decade or two (so a span like 700-1,600 kbit/s still has a labelled tick near each end)."""
+    from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
+
+    ax.set_xscale("log")
+    lo, hi = float(np.min(kbps)), float(np.max(kbps))
+    ax.set_xlim(lo / 1.25, hi * 1.25)
+    subs = (1.0, 2.0, 5.0) if hi > 30 * lo else (1.0, 1.5, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0)
+    ax.xaxis.set_major_locator(LogLocator(base=10, subs=subs))
+    ax.xaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:,.0f}" if v >= 1 else f"{v:g}"))
+    ax.xaxis.set_minor_formatter(NullFormatter())  # no crowded minor labels within a decade
 
 
 FIGURES = (

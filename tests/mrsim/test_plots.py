@@ -203,3 +203,27 @@ def test_series_names_leave_out_keys_a_run_does_not_set(study):
     names = set(prepare(df, ["features.extra"])["series"])
     assert not any("nan" in n for n in names)
     assert any(n.endswith("features.extra=3000") for n in names)
+
+
+def test_a_labelled_configuration_is_named_by_its_label_alone(study):
+    df = pd.read_csv(study / "results.csv")
+    df["label"] = ["big-keyframes" if d == "sift128" else "" for d in df["descriptor"]]
+    df["features.extra"] = [3000.0 if d == "sift128" else float("nan") for d in df["descriptor"]]
+    assert set(prepare(df, ["features.extra"])["series"]) == {"brief256", "big-keyframes"}
+
+
+def test_pareto_has_one_panel_per_scenario_in_sweep_order(paper):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from mrsim.experiments.plots import pareto
+
+    fig = pareto(prepare(pd.read_csv(paper / "results.csv"), ["scenario", "seed"]))
+    panels = [ax for ax in fig.axes if ax.get_title()]
+    assert [ax.get_title() for ax in panels] == ["mh1", "mh2", "mh3", "mh123"]
+    for ax in panels:  # each panel holds its own scenario's 3 configurations and its own front
+        assert sum(len(c.get_offsets()) for c in ax.collections) == 3
+        assert len([ln for ln in ax.lines if len(ln.get_xdata())]) == 1  # legend swatches are empty
+    plt.close(fig)

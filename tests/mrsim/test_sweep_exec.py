@@ -89,7 +89,7 @@ def test_runs_made_with_other_assets_run_again(tmp_path):
     store = RunStore(out)
     assert all(store.recorded_assets(r.run_id) == old for r in plan.runs)
     # only brief256's vocabulary changes: its 3 runs are stale, orb256's are kept
-    mixed = lambda sc: new if sc.descriptor == "brief256" else old  # noqa: E731
+    mixed = lambda sc: new if sc.descriptor == "brief256" else old
     stream = io.StringIO()
     again = run_sweep(plan, out, runner=fake_runner, assets=mixed, progress=stream, workers=2)
     assert (again.stale, again.finished, again.skipped) == (3, 3, 3)
