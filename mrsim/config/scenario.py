@@ -67,6 +67,9 @@ class RobotSpec:
 class FeatureSpec:
     window: int = _f(150, min=0, doc="tracked features with 2D + 3D + descriptor")
     extra: int = _f(500, min=0, doc="extra corners with 2D + descriptor")
+    min_distance_px: float = _f(10.0, min=0.0, hash_omit_default=True,
+                                doc="least distance between two detected corners (smaller: "
+                                    "more corners per frame)")
     depth_noise_px: float = _f(0.5, min=0.0, doc="stereo disparity noise; sigma_z = z^2 s / (f b)")
     stereo_baseline_m: float = _f(0.11, gt=0.0)
     max_depth_m: float = _f(20.0, gt=0.0)
@@ -155,7 +158,7 @@ class Scenario:
 
     def config_hash(self) -> str:
         """Hash of the resolved configuration (what decides the results)."""
-        blob = json.dumps(self.to_dict(), sort_keys=True, separators=(",", ":"))
+        blob = json.dumps(to_dict(self, for_hash=True), sort_keys=True, separators=(",", ":"))
         return hashlib.sha256(blob.encode()).hexdigest()[:16]
 
     def robot_uplink(self, robot: RobotSpec) -> str:

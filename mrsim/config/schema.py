@@ -109,12 +109,25 @@ def build(cls, data: dict, where: str = ""):
     return obj
 
 
-def to_dict(obj) -> Any:
-    """Plain, JSON-able dict of a (nested) dataclass."""
+def to_dict(obj, *, for_hash: bool = False) -> Any:
+    """Plain, JSON-able dict of a (nested) dataclass.
+
+    ``for_hash`` leaves out fields marked ``hash_omit_default`` while they hold their default:
+    fields added to the schema later, so that configurations written before they existed keep
+    their hash (and their stored results).
+    """
     if dataclasses.is_dataclass(obj):
-        return {f.name: to_dict(getattr(obj, f.name)) for f in dataclasses.fields(obj) if f.repr}
+        out = {}
+        for f in dataclasses.fields(obj):
+            if not f.repr:
+                continue
+            value = getattr(obj, f.name)
+            if for_hash and f.metadata.get("hash_omit_default") and value == f.default:
+                continue
+            out[f.name] = to_dict(value, for_hash=for_hash)
+        return out
     if isinstance(obj, tuple):
-        return [to_dict(v) for v in obj]
+        return [to_dict(v, for_hash=for_hash) for v in obj]
     return obj
 
 

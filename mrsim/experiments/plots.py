@@ -305,14 +305,19 @@ def pareto(df, metric: str = "ate_rmse_m_joint", cost: str = "uplink_kbps"):
 
 
 def _kbps_axis(ax, kbps: np.ndarray) -> None:
-    """Log x axis labelled in plain numbers: 1-2-5 per decade over a wide span, denser within
-    a decade or two (so a span like 700-1,600 kbit/s still has a labelled tick near each end)."""
+    """Log x axis labelled in plain numbers: 1-2-5 per decade over a wide span, 1-2-3-5 over a
+    few times, denser within 3x (so a span like 700-1,600 kbit/s still has labelled ticks)."""
     from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
 
     ax.set_xscale("log")
     lo, hi = float(np.min(kbps)), float(np.max(kbps))
     ax.set_xlim(lo / 1.25, hi * 1.25)
-    subs = (1.0, 2.0, 5.0) if hi > 30 * lo else (1.0, 1.5, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0)
+    if hi > 30 * lo:
+        subs = (1.0, 2.0, 5.0)
+    elif hi > 3 * lo:
+        subs = (1.0, 2.0, 3.0, 5.0)
+    else:
+        subs = (1.0, 1.5, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0)
     ax.xaxis.set_major_locator(LogLocator(base=10, subs=subs))
     ax.xaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:,.0f}" if v >= 1 else f"{v:g}"))
     ax.xaxis.set_minor_formatter(NullFormatter())  # no crowded minor labels within a decade

@@ -117,7 +117,7 @@ def extract_features(sequence: Sequence, camera: FeatureCamera, index: int, desc
     img0, img1 = camera.images(index)
     n_total = spec.window + spec.extra
     # detect a margin more, since some corners have no depth or cannot be described
-    corners = detect_corners(img0, int(n_total * 1.3) + 10)
+    corners = detect_corners(img0, int(n_total * 1.3) + 10, min_distance_px=spec.min_distance_px)
     kept, desc = descriptor.compute(img0, corners)
     kps = corners[kept]
     if sequence.has_depth:
@@ -166,6 +166,8 @@ class FeatureStore:
         }
         if self._weights is not None:
             key["weights"] = self._weights
+        if self.spec.min_distance_px != FeatureSpec().min_distance_px:  # keys made before it existed
+            key["min_distance_px"] = self.spec.min_distance_px
         return key
 
     def _pose_token(self, index: int) -> str:

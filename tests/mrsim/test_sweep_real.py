@@ -64,3 +64,28 @@ def test_every_shipped_sweep_definition_plans(path):
     plan = plan_sweep(load_sweep(path))
     assert len(plan.runs) > 0
     assert len({r.run_id for r in plan.runs}) == len(plan.runs) and plan.duplicates == 0
+
+
+@pytest.mark.parametrize("study", ["bandwidth", "paper"])
+def test_committed_study_results_are_still_addressed_by_their_sweep(study):
+    """Run ids are config hashes: a schema change that moved them would orphan every stored
+    run (and make the committed results.csv describe runs the sweep no longer names)."""
+    import pandas as pd
+
+    plan = plan_sweep(load_sweep(ROOT / "experiments" / f"{study}.yaml"))
+    committed = pd.read_csv(ROOT / "experiments" / "results" / study / "results.csv")
+    assert [r.run_id for r in plan.runs] == list(committed["run"])
+
+
+def test_a_field_added_later_is_left_out_of_the_hash_at_its_default():
+    import dataclasses
+
+    from mrsim.config.scenario import load_scenario
+    from mrsim.config.schema import to_dict
+
+    sc = load_scenario(ROOT / "scenarios" / "tiny.yaml")
+    assert "min_distance_px" in sc.to_dict()["features"]  # shown in the resolved config
+    assert "min_distance_px" not in to_dict(sc, for_hash=True)["features"]
+    denser = dataclasses.replace(sc, features=dataclasses.replace(sc.features, min_distance_px=3.0))
+    assert denser.config_hash() != sc.config_hash()
+    assert to_dict(denser, for_hash=True)["features"]["min_distance_px"] == 3.0

@@ -1,0 +1,37 @@
+"""Feature extraction settings: corner spacing, and cache keys that keep old entries valid."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import pytest
+
+from mrsim.config.scenario import FeatureSpec
+
+
+def test_the_default_corner_spacing_is_the_detectors():
+    from descriptors.corners import DEFAULT_MIN_DISTANCE_PX
+
+    assert FeatureSpec().min_distance_px == DEFAULT_MIN_DISTANCE_PX
+
+
+@pytest.fixture(scope="module")
+def mh01():
+    from mrsim.data.sources import open_source
+
+    return open_source("synthetic:MH_01")
+
+
+def test_denser_corners_give_more_features_and_their_own_cache_entries(mh01):
+    from descriptors import default_registry
+    from mrsim.robot.features import FeatureCamera, FeatureStore, extract_features
+
+    spec = FeatureSpec(window=1000, extra=3000)
+    dense = dataclasses.replace(spec, min_distance_px=3.0)
+    camera, brief = FeatureCamera(mh01), default_registry().make("brief256")
+    n_default = len(extract_features(mh01, camera, 100, brief, spec).keypoints_xy)
+    n_dense = len(extract_features(mh01, camera, 100, brief, dense).keypoints_xy)
+    assert n_dense > 1.5 * n_default
+    key = FeatureStore(mh01, "brief256", spec)._key(100)
+    assert "min_distance_px" not in key  # entries cached before the setting existed still match
+    assert FeatureStore(mh01, "brief256", dense)._key(100) == {**key, "min_distance_px": 3.0}
