@@ -38,6 +38,7 @@ def main() -> None:
     import cv2
     import torch
 
+    import descriptors.cnn
     from descriptors import default_registry
     from descriptors.bench import time_descriptor
     from descriptors.errors import DescriptorError
@@ -49,15 +50,11 @@ def main() -> None:
     parser.add_argument("--batch-patches", type=int, default=None)
     args = parser.parse_args()
     if args.batch_patches is not None:
-        import descriptors.cnn
-
         descriptors.cnn.BATCH_PATCHES = max(1, args.batch_patches)
     torch.set_num_threads(1)
     cv2.setNumThreads(1)
     image = cv2.resize(sample_image("astronaut"), (752, 480), interpolation=cv2.INTER_AREA)
     registry = default_registry()
-    import descriptors.cnn
-
     print(f"one CPU thread (torch {torch.get_num_threads()}, OpenCV {cv2.getNumThreads()}); "
           f"frame 752x480, {args.corners} corners requested; "
           f"{descriptors.cnn.BATCH_PATCHES} patches per forward pass")

@@ -39,6 +39,13 @@ def key_digest(key: dict) -> str:
     return hashlib.sha256(json.dumps(key, sort_keys=True, default=str).encode()).hexdigest()
 
 
+def file_token(path: str | os.PathLike) -> str:
+    """A short content digest of a file (16 hex digits of SHA-256): how caches and run stores
+    tell one version of a data file (weights, vocabulary) from another."""
+    with open(path, "rb") as f:
+        return hashlib.file_digest(f, "sha256").hexdigest()[:16]
+
+
 def _key_text(key: dict) -> str:
     return json.dumps(key, sort_keys=True, default=str)
 

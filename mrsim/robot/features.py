@@ -13,11 +13,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mrsim.cache import ArrayCache
+from mrsim.cache import ArrayCache, file_token
 from mrsim.config.scenario import FeatureSpec
 from mrsim.data.types import Sequence
 
 FEATURES_VERSION = 1  # bump when extraction changes, so caches are not reused wrongly
+
+_DEFAULT_MIN_DISTANCE_PX = FeatureSpec().min_distance_px
 
 
 @dataclass(frozen=True, eq=False)
@@ -90,14 +92,10 @@ def sequence_identity(sequence: Sequence) -> str:
 def weights_token(descriptor_name: str) -> str | None:
     """Digest of a CNN descriptor's shipped weights (None for classical descriptors), so
     retrained weights never reuse features cached with the old ones."""
-    import hashlib
-
     from descriptors.weights import WEIGHTS_DIR
 
     path = WEIGHTS_DIR / f"{descriptor_name}.pt"
-    if not path.is_file():
-        return None
-    return hashlib.sha256(path.read_bytes()).hexdigest()[:16]
+    return file_token(path) if path.is_file() else None
 
 
 def _pose_tokens(sequence: Sequence) -> list[str]:
@@ -166,7 +164,7 @@ class FeatureStore:
         }
         if self._weights is not None:
             key["weights"] = self._weights
-        if self.spec.min_distance_px != FeatureSpec().min_distance_px:  # keys made before it existed
+        if self.spec.min_distance_px != _DEFAULT_MIN_DISTANCE_PX:  # keys made before it existed
             key["min_distance_px"] = self.spec.min_distance_px
         return key
 

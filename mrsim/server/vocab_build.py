@@ -190,10 +190,10 @@ def vocabulary_path(descriptor_name: str) -> Path | None:
 def vocabulary_token(descriptor_name: str) -> str | None:
     """Digest of the vocabulary file a run of this descriptor reads (None when there is none),
     so a sweep never reuses runs made with another vocabulary."""
-    import hashlib
+    from mrsim.cache import file_token
 
     path = vocabulary_path(descriptor_name)
-    return None if path is None else hashlib.sha256(path.read_bytes()).hexdigest()[:16]
+    return None if path is None else file_token(path)
 
 
 def load_vocabulary(descriptor_name: str) -> Vocabulary:
