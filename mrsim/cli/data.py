@@ -1,4 +1,5 @@
-"""``mrsim data``: write synthetic sequences as ASL folders, and describe any dataset source."""
+"""``mrsim data``: write synthetic sequences as ASL folders, describe any dataset source, and
+measure how close synthetic frames are to real ones (``realism``)."""
 
 from __future__ import annotations
 
@@ -39,6 +40,7 @@ def add_parser(subparsers) -> None:
                       help="TUM or EuRoC CSV ground truth to use instead of the folder's own")
     info.add_argument("--seed", type=int, default=0, help="seed of a synthetic source")
     info.set_defaults(func=_info)
+    _add_realism(sub)
 
 
 def _synth(args: argparse.Namespace) -> int:
@@ -162,3 +164,62 @@ def _ground_truth_text(sequence) -> str:
         f"starts {offset_s:+.3f} s after the first frame; {covered}/{len(sequence.frame_t_ns)} "
         f"frames covered" + (f"  ({where})" if where else "")
     )
+
+
+def _add_realism(sub) -> None:
+    realism = sub.add_parser(
+        "realism", help="image statistics of synthetic against real frames",
+        description="Measure image statistics (sharpness, corners, flat areas, static and moving "
+                    "matches, noise, intensity) of synthetic sequences against real EuRoC ASL "
+                    "folders; print them side by side with ratios.",
+    )
+    realism.add_argument("--sequence", nargs="+", default=None, metavar="NAME",
+                         help="synthetic sequences (default: MH_01 MH_02 MH_03)")
+    realism.add_argument("--real", nargs="+", type=Path, default=None, metavar="ASL_FOLDER",
+                         help="real EuRoC ASL folders (default: ../shared/data/euroc_v101_micro "
+                              "beside the repository, when it exists)")
+    realism.add_argument("--ground-truth", nargs="+", type=Path, default=(), metavar="FILE",
+                         help="TUM or EuRoC CSV ground truth of each --real folder, in order "
+                              "(without one, still/moving is decided from the images)")
+    realism.add_argument("--no-real", action="store_true", help="synthetic column only")
+    realism.add_argument("--appearance", default=None, metavar="NAME",
+                         help="appearance of the synthetic world (default: the world's default)")
+    realism.add_argument("--frames", type=int, default=40, metavar="N",
+                         help="frames spread over each sequence for per-frame statistics (40)")
+    realism.add_argument("--static-pairs", type=int, default=24, metavar="N",
+                         help="static pairs per sequence, at most (24)")
+    realism.add_argument("--moving-windows", type=int, default=12, metavar="N",
+                         help="moving windows of 11 frames per sequence, at most (12)")
+    realism.add_argument("--duration", type=float, default=None, metavar="S",
+                         help="use only the first S seconds of each synthetic sequence")
+    realism.add_argument("--seed", type=int, default=0, help="synthetic noise seed (default 0)")
+    realism.add_argument("--out", type=Path, default=None, metavar="DIR",
+                         help="write realism.json, realism.csv and realism.png here")
+    realism.set_defaults(func=_realism)
+
+
+def _realism(args: argparse.Namespace) -> int:
+    from mrsim.data.realism.report import (
+        DEFAULT_SEQUENCES, build_report, default_real_folders, table_text, write_report,
+    )
+    from mrsim.errors import ConfigError
+
+    if args.duration is not None and not args.duration > 0:
+        raise ConfigError(f"--duration must be > 0 seconds, got {args.duration}")
+    for name in ("static_pairs", "moving_windows"):
+        if getattr(args, name) < 0:
+            raise ConfigError(f"--{name.replace('_', '-')} must be >= 0, got {getattr(args, name)}")
+    if args.no_real and args.real:
+        raise ConfigError("--no-real and --real exclude each other")
+    real = () if args.no_real else (args.real or default_real_folders())
+    report = build_report(
+        tuple(args.sequence or DEFAULT_SEQUENCES), tuple(real),
+        ground_truths=tuple(args.ground_truth), appearance=args.appearance, frames=args.frames,
+        seed=args.seed, duration_s=args.duration, static_windows=args.static_pairs,
+        moving_windows=args.moving_windows,
+    )
+    print(table_text(report))
+    if args.out is not None:
+        for path in write_report(report, args.out):
+            print(f"wrote {path}")
+    return 0
