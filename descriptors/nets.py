@@ -13,6 +13,8 @@ Architectures:
       the L2-Net layout, BatchNorm without affine, ReLU, no biases.
     - :class:`StudentNet`: the distilled student, 6 layers: a standard 3x3 conv, four depthwise
       separable convs (depthwise 3x3, pointwise 1x1, MobileNet style) and a standard last conv.
+    - :class:`TFeat`, :class:`HardTFeat`: published 128-D networks, only for converted weights
+      trained on the real UBC patches (TFeat's output is not L2-normalised).
 
 Changing ``descriptor_dims`` changes only the last conv (the paper's fair 64-D comparison).
 """
@@ -179,11 +181,68 @@ class StudentNet(PatchDescriptorNet):
         return self.body(normalise_patches(x))
 
 
+class _FixedWidth(PatchDescriptorNet):
+    """A published network whose output width cannot change (converted external weights)."""
+
+    descriptor_dims = 128
+
+    def __init__(self, descriptor_dims: int = 128) -> None:
+        super().__init__()
+        if int(descriptor_dims) != type(self).descriptor_dims:
+            raise DescriptorError(
+                f"{type(self).__name__} is {type(self).descriptor_dims}-D only, got descriptor_dims={descriptor_dims}"
+            )
+
+
+class TFeat(_FixedWidth):
+    """TFeat (Balntas et al. 2016): instance norm, conv 7x7 (32), tanh, max-pool, conv 6x6 (64),
+    tanh, linear 128, tanh. Raw (not L2-normalised) output, as it was trained."""
+
+    normalise_output = False
+
+    def __init__(self, descriptor_dims: int = 128) -> None:
+        super().__init__(descriptor_dims)
+        self.features = nn.Sequential(
+            nn.InstanceNorm2d(1, affine=False),
+            nn.Conv2d(1, 32, kernel_size=7),
+            nn.Tanh(),
+            nn.MaxPool2d(kernel_size=2, stride=2),
+            nn.Conv2d(32, 64, kernel_size=6),
+            nn.Tanh(),
+        )
+        self.descr = nn.Sequential(nn.Linear(64 * 8 * 8, 128), nn.Tanh())
+
+    def features_of(self, x: torch.Tensor) -> torch.Tensor:
+        return self.descr(self.features(x / 255.0).reshape(x.shape[0], -1))
+
+
+class HardTFeat(_FixedWidth):
+    """The TFeat layout trained with the HardNet loss (Mishkin et al., affnet): per-patch
+    standardisation, conv 7x7 (32), tanh, max-pool, conv 6x6 (64), tanh, dropout, conv 8x8 (128),
+    tanh, L2 norm."""
+
+    def __init__(self, descriptor_dims: int = 128) -> None:
+        super().__init__(descriptor_dims)
+        self.features = nn.Sequential(
+            nn.Conv2d(1, 32, kernel_size=7),
+            nn.Tanh(),
+            nn.MaxPool2d(kernel_size=2, stride=2),
+            nn.Conv2d(32, 64, kernel_size=6),
+            nn.Tanh(),
+        )
+        self.classifier = nn.Sequential(nn.Dropout(0.1), nn.Conv2d(64, 128, kernel_size=8), nn.Tanh())
+
+    def features_of(self, x: torch.Tensor) -> torch.Tensor:
+        return self.classifier(self.features(normalise_patches(x)))
+
+
 ARCHITECTURES: dict[str, type[PatchDescriptorNet]] = {
     "hynet": HyNet,
     "hardnet": HardNet,
     "sosnet": SOSNet,
     "student": StudentNet,
+    "tfeat": TFeat,
+    "hardtfeat": HardTFeat,
 }
 
 

@@ -21,12 +21,17 @@ from descriptors.corners import detect_corners
 from descriptors.errors import DescriptorError
 from descriptors.patches import DEFAULT_PATCH_PX, DEFAULT_SUPPORT_PX, extract_patches
 
-# scikit-image samples that ship inside its wheel (no download)
+# Real photographs that ship inside scikit-image's and matplotlib's wheels (no download).
+# TRAIN/TEST RULE: never an image that textures the simulator's world (the realistic halls use
+# crops of scikit-image's motorcycle_left/right, see FORBIDDEN_IMAGES) nor evaluation data.
 TRAIN_IMAGES = (
     "astronaut", "brick", "camera", "chelsea", "clock", "coins", "grass", "gravel",
     "hubble_deep_field", "immunohistochemistry", "moon", "page", "retina", "text", "cell",
-    "motorcycle_left", "motorcycle_right",
+    "grace_hopper",
 )
+# the shipped v1 models (issue 5) were trained on these too, before the realistic world used them
+V1_TRAIN_IMAGES = TRAIN_IMAGES[:-1] + ("motorcycle_left", "motorcycle_right")
+FORBIDDEN_IMAGES = ("motorcycle_left", "motorcycle_right")
 VALIDATION_IMAGES = ("coffee", "rocket")
 
 
@@ -81,15 +86,28 @@ class PatchDataConfig:
     patch_px: int = DEFAULT_PATCH_PX
     images: tuple[str, ...] = TRAIN_IMAGES
 
+    def __post_init__(self) -> None:
+        bad = [name for name in self.images if name in FORBIDDEN_IMAGES]
+        if bad:
+            raise DescriptorError(
+                f"train config: data.images lists {bad[0]!r}, which textures the simulator's world; "
+                f"allowed: any bundled sample but {', '.join(FORBIDDEN_IMAGES)}"
+            )
+
 
 def sample_image(name: str) -> np.ndarray:
-    """A scikit-image sample as a uint8 grey image (only samples shipped with the wheel)."""
+    """A bundled sample photograph (scikit-image's, or matplotlib's ``grace_hopper``) as uint8 grey."""
     import cv2
     import skimage.data
 
     if name in ("motorcycle_left", "motorcycle_right"):
         left, right, _ = skimage.data.stereo_motorcycle()
         image = left if name == "motorcycle_left" else right
+    elif name == "grace_hopper":  # matplotlib's bundled sample photograph
+        import matplotlib.cbook
+
+        with matplotlib.cbook.get_sample_data("grace_hopper.jpg") as f:
+            image = cv2.imdecode(np.frombuffer(f.read(), np.uint8), cv2.IMREAD_GRAYSCALE)
     else:
         loader = getattr(skimage.data, name, None)
         if loader is None:

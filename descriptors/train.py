@@ -86,6 +86,56 @@ def validate(net, pairs: PatchPairs, *, binary: bool, threads: int, max_pairs: i
     return result
 
 
+def load_teacher(cfg: TrainConfig, weights_dir: Path = WEIGHTS_DIR):
+    """The distillation teacher of ``cfg``: ``(net, WeightsInfo, file)``. A missing file, or a
+    teacher that reads another patch size or support than the student's data, is a
+    :class:`DescriptorError` naming the file and what was expected."""
+    from descriptors.weights import load_weights
+
+    teacher_file = weights_path(cfg.teacher, weights_dir)
+    expected = f"a descriptors weights file of a teacher reading {cfg.data.patch_px}x{cfg.data.patch_px} patches " \
+               f"from a {cfg.data.support_px:g} px support"
+    if not teacher_file.is_file():
+        raise DescriptorError(f"train config: teacher weights file not found: {teacher_file}; expected {expected}")
+    net, info = load_weights(teacher_file)
+    if int(net.patch_px) != cfg.data.patch_px or float(info.support_px) != float(cfg.data.support_px):
+        raise DescriptorError(
+            f"train config: teacher {teacher_file} reads {net.patch_px}x{net.patch_px} patches from a "
+            f"{info.support_px:g} px support; expected {expected}"
+        )
+    return net, info, teacher_file
+
+
+def _teacher_codes(teacher, teacher_file: Path, pairs: PatchPairs, cache_dir: Path, data_key: str, threads: int, log):
+    """The teacher's descriptors of every training pair, L2-normalised (TFeat's raw tanh output
+    has another distance scale than the unit-norm student; lambda_r = 0.95 assumes unit norms),
+    cached in ``cache_dir`` per teacher file and data."""
+    import hashlib
+
+    import torch
+
+    from descriptors.cnn import describe_patches
+    from descriptors.inference import fold_batchnorm, fuse_frn_tlu
+
+    teacher = fuse_frn_tlu(fold_batchnorm(teacher))  # same outputs, 2-3x faster
+    digest = hashlib.sha256(teacher_file.read_bytes()).hexdigest()[:16]
+    path = cache_dir / f"teacher_codes_{digest}.npz"
+    key = json.dumps([data_key, digest, len(pairs)])
+    if path.is_file():
+        with np.load(path) as z:
+            if str(z["key"]) == key:
+                return torch.from_numpy(z["a"]), torch.from_numpy(z["p"])
+    log(f"describing the training pairs with teacher {teacher_file.name}")
+    codes = []
+    for patches in (pairs.anchors, pairs.positives):
+        d = describe_patches(teacher, patches, threads=threads)
+        codes.append(d / np.maximum(np.linalg.norm(d, axis=1, keepdims=True), 1e-12))
+    tmp = path.with_suffix(".tmp.npz")
+    np.savez(tmp, key=key, a=codes[0], p=codes[1])
+    tmp.replace(path)
+    return torch.from_numpy(codes[0]), torch.from_numpy(codes[1])
+
+
 def train(
     cfg: TrainConfig,
     *,
@@ -94,27 +144,29 @@ def train(
     extra_pairs: PatchPairs | None = None,
     progress: bool = True,
     log: Callable[[str], None] = print,
+    data_dir: Path | None = None,
 ) -> TrainResult:
     """Train ``cfg`` (resuming from ``work_dir/checkpoint.pt`` when it matches) and write
-    ``weights_dir/<name>.pt`` and its model card ``<name>.md``."""
+    ``weights_dir/<name>.pt`` and its model card ``<name>.md``. The patch pairs and the teacher's
+    codes are cached in ``data_dir`` (default ``work_dir``), which runs on the same data share."""
     import torch
 
-    from descriptors.cnn import describe_patches
     from descriptors.losses import training_loss
     from descriptors.nets import build_net, count_parameters
-    from descriptors.weights import load_weights
 
     torch.set_num_threads(cfg.threads)
     work_dir = Path(work_dir)
     work_dir.mkdir(parents=True, exist_ok=True)
+    data_dir = Path(data_dir) if data_dir is not None else work_dir
+    data_dir.mkdir(parents=True, exist_ok=True)
     fingerprint = config_fingerprint(cfg)
     data_seed = cfg.patch_data_seed
     data_key = json.dumps([dataclasses.asdict(cfg.data), data_seed], sort_keys=True)
-    pairs = _cached_pairs(work_dir / "train_pairs.npz", data_key, lambda: make_patch_pairs(cfg.data, data_seed))
+    pairs = _cached_pairs(data_dir / "train_pairs.npz", data_key, lambda: make_patch_pairs(cfg.data, data_seed))
     if extra_pairs is not None and len(extra_pairs):
         pairs = concat_pairs([pairs, extra_pairs])
     validation = _cached_pairs(
-        work_dir / "val_pairs.npz", data_key, lambda: make_validation_pairs(cfg.data, data_seed)
+        data_dir / "val_pairs.npz", data_key, lambda: make_validation_pairs(cfg.data, data_seed)
     )
     if len(pairs) < cfg.batch_size:
         raise DescriptorError(f"only {len(pairs)} training pairs, fewer than batch_size {cfg.batch_size}")
@@ -123,14 +175,9 @@ def train(
     teacher_codes = None
     teacher_name = None
     if cfg.loss == "distill":
-        teacher_file = weights_path(cfg.teacher, weights_dir)
-        teacher, teacher_info = load_weights(teacher_file)
+        teacher, teacher_info, teacher_file = load_teacher(cfg, weights_dir)
         teacher_name = teacher_info.name
-        log(f"{cfg.name}: describing the training pairs with teacher {teacher_file.name}")
-        teacher_codes = (
-            torch.from_numpy(describe_patches(teacher, pairs.anchors, threads=cfg.threads)),
-            torch.from_numpy(describe_patches(teacher, pairs.positives, threads=cfg.threads)),
-        )
+        teacher_codes = _teacher_codes(teacher, teacher_file, pairs, data_dir, data_key, cfg.threads, log)
 
     net = build_net(cfg.arch, cfg.descriptor_dims)
     optimiser = torch.optim.Adam(net.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
@@ -212,6 +259,40 @@ def train(
     write_model_card(weights_dir / f"{cfg.name}.md", meta)
     log(f"{cfg.name}: wrote {out_file} after {step} steps in {wall_s:.0f} s; validation {metrics}")
     return TrainResult(cfg.name, out_file, step, wall_s, params, len(pairs), last_loss, metrics)
+
+
+def export_snapshot(cfg: TrainConfig, *, work_dir: Path, weights_dir: Path = WEIGHTS_DIR) -> Path:
+    """Write ``weights_dir/<name>.pt`` (and its card) from the last checkpoint of a run still in
+    progress, so that a long training can be evaluated before it ends; training is not touched."""
+    import torch
+
+    from descriptors.nets import build_net, count_parameters
+
+    checkpoint = Path(work_dir) / "checkpoint.pt"
+    if not checkpoint.is_file():
+        raise DescriptorError(f"no checkpoint to export: {checkpoint} not found (train with this --work-dir first)")
+    state = torch.load(checkpoint, map_location="cpu", weights_only=True)
+    if state.get("fingerprint") != config_fingerprint(cfg):
+        raise DescriptorError(f"checkpoint {checkpoint} belongs to another config than {cfg.name}")
+    net = build_net(cfg.arch, cfg.descriptor_dims)
+    net.load_state_dict(state["model"])
+    net.eval()
+    pairs_file = Path(work_dir) / "train_pairs.npz"
+    n_pairs = n_points = 0
+    if pairs_file.is_file():
+        with np.load(pairs_file) as z:
+            n_pairs, n_points = int(z["point_ids"].size), int(np.unique(z["point_ids"]).size)
+    summary = f"{cfg.summary} Snapshot at step {int(state['step'])} of {cfg.steps}."
+    meta = {
+        "config": dataclasses.asdict(dataclasses.replace(cfg, summary=summary)), "steps": int(state["step"]),
+        "wall_s": round(float(state["wall_s"]), 1), "threads": cfg.threads, "params": count_parameters(net),
+        "train_pairs": n_pairs, "train_points": n_points, "synthetic_world_pairs": 0, "teacher": None,
+        "validation": {}, "binary": cfg.binary, "summary": summary,
+    }
+    out = Path(weights_dir) / f"{cfg.name}.pt"
+    save_weights(out, net, WeightsInfo(cfg.name, cfg.arch, cfg.descriptor_dims, cfg.data.support_px, meta))
+    write_model_card(out.with_suffix(".md"), meta)
+    return out
 
 
 def write_model_card(path: Path, meta: dict, evaluation_rows: list[dict] | None = None) -> None:

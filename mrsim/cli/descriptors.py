@@ -22,6 +22,8 @@ def add_parser(subparsers) -> None:
     p.add_argument("--weights-dir", type=Path,
                    help="where <name>.pt and <name>.md go (default: the package's weights; with --quick: WORK_DIR/weights)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--snapshot", action="store_true",
+                   help="do not train: write the weights of the last checkpoint in WORK_DIR (a run in progress)")
     p.set_defaults(func=_train)
 
     p = sub.add_parser("eval", help="FPR95, mAP and matching accuracy on HPatches/Oxford sequences")
@@ -94,6 +96,11 @@ def _train(ns: argparse.Namespace) -> int:
         cfg = cfg.quick()
     work_dir = ns.work_dir or _default_work_dir(cfg.name + ("-quick" if ns.quick else ""))
     weights_dir = ns.weights_dir or (work_dir / "weights" if ns.quick else WEIGHTS_DIR)
+    if ns.snapshot:
+        from descriptors.train import export_snapshot
+
+        print(f"{cfg.name}: wrote {export_snapshot(cfg, work_dir=work_dir, weights_dir=weights_dir)}")
+        return 0
     extra = None
     if cfg.synthetic_world_pairs > 0:
         from mrsim.descriptor_data import world_patch_pairs

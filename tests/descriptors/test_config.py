@@ -15,7 +15,8 @@ BASE = "name: x\narch: student\ndescriptor_dims: 64\nloss: basic\n"
 
 def test_shipped_configs_load():
     names = {load_train_config(p).name for p in CONFIG_DIR.glob("*.yaml")}
-    assert names == {"teacher128", "student64", "student64-nodistill", "hardnet64", "sosnet64", "hynet64"}
+    assert names == {"teacher128", "teacher128-long", "student64", "student64-nodistill", "hardnet64", "sosnet64",
+                     "hynet64"}
     student, plain = load_train_config(CONFIG_DIR / "student64.yaml"), load_train_config(
         CONFIG_DIR / "student64-nodistill.yaml")
     # the two students differ only in the loss (and name/teacher/summary)

@@ -1,0 +1,22 @@
+# Distillation ablation, arm (b): the student with the full loss,
+# L_basic + beta * (L_Real + gamma * L_Bin). Identical to arm (a) (student64-basic.yaml) in everything
+# but the loss: architecture, data (data_seed 1, no world pairs), steps, batch, Adam, schedule,
+# and the seeds the ablation driver sets (python -m descriptors.ablation, seeds 11 12 13).
+name: abl-distill-teacher128
+arch: student
+descriptor_dims: 64
+loss: distill
+teacher: teacher128
+binary: true
+steps: 1500
+batch_size: 128
+lr: 0.01
+lr_schedule: linear
+seed: 11
+data_seed: 1
+synthetic_world_pairs: 0  # the old hall's textures hold crops of motorcycle_left (train/test rule)
+loss_weights:
+  alpha_b: 0.1
+  beta: 2.0   # the paper's weight of L_distillation
+  gamma: 0.001  # weight of L_Bin (squared bits) inside L_distillation, as shipped
+summary: "Ablation arm (b), teacher teacher128: student, the full loss L_basic + beta * (L_Real + gamma * L_Bin)."

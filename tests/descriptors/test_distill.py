@@ -1,0 +1,147 @@
+"""Issue 12: teacher checks, converted real-data teachers, the training-data rule, real-frame
+matching and the ablation's bookkeeping."""
+
+import numpy as np
+import pytest
+
+from descriptors import DescriptorError
+from mrsim.cli import main
+
+torch = pytest.importorskip("torch")
+
+
+def _student_config(tmp_path, teacher: str):
+    text = open("descriptors/configs/student64.yaml").read().replace("teacher: teacher128", f"teacher: {teacher}")
+    config = tmp_path / "student.yaml"
+    config.write_text(text)
+    return config
+
+
+def _train(config, work):
+    return main(["descriptors", "train", "--config", str(config), "--quick", "--work-dir", str(work), "--no-progress"])
+
+
+def test_missing_teacher_file_is_one_line(tmp_path, capsys):
+    missing = tmp_path / "nowhere" / "teacher.pt"
+    assert _train(_student_config(tmp_path, str(missing)), tmp_path / "w") == 1
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0, err
+    assert str(missing) in err and "not found" in err and "expected a descriptors weights file" in err
+    assert "32x32 patches" in err
+
+
+def test_teacher_of_another_input_size_is_one_line(tmp_path, capsys):
+    from descriptors.nets import build_net
+    from descriptors.weights import WeightsInfo, save_weights
+
+    teacher = tmp_path / "wide.pt"
+    save_weights(teacher, build_net("hynet", 128).eval(), WeightsInfo("wide", "hynet", 128, 48.0, {}))
+    assert _train(_student_config(tmp_path, str(teacher)), tmp_path / "w") == 1
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0, err
+    assert str(teacher) in err and "48 px support" in err and "expected" in err and "32 px support" in err
+
+
+def test_teacher_codes_are_unit_norm_and_cached(tmp_path):
+    from descriptors.nets import TFeat
+    from descriptors.patchdata import PatchPairs
+    from descriptors.train import _teacher_codes
+
+    rng = np.random.default_rng(0)
+    pairs = PatchPairs(rng.integers(0, 256, (40, 32, 32), dtype=np.uint8),
+                       rng.integers(0, 256, (40, 32, 32), dtype=np.uint8), np.arange(40))
+    teacher_file = tmp_path / "t.pt"
+    teacher_file.write_bytes(b"stands for the teacher's weights")
+    lines = []
+    a, p = _teacher_codes(TFeat().eval(), teacher_file, pairs, tmp_path, "k", 1, lines.append)
+    np.testing.assert_allclose(torch.linalg.norm(a, dim=1).numpy(), 1.0, atol=1e-5)  # TFeat's raw tanh is not
+    a2, _ = _teacher_codes(TFeat().eval(), teacher_file, pairs, tmp_path, "k", 1, lines.append)
+    assert len(lines) == 1  # the second call read the cache
+    np.testing.assert_array_equal(a.numpy(), a2.numpy())
+
+
+def test_world_texture_images_never_train():
+    from descriptors.patchdata import FORBIDDEN_IMAGES, TRAIN_IMAGES, PatchDataConfig
+
+    assert not set(FORBIDDEN_IMAGES) & set(TRAIN_IMAGES)
+    with pytest.raises(DescriptorError, match="motorcycle_left.*textures the simulator's world"):
+        PatchDataConfig(images=("camera", "motorcycle_left"))
+
+
+def test_fixed_width_nets_refuse_other_widths():
+    from descriptors.nets import build_net
+
+    with pytest.raises(DescriptorError, match="128-D only"):
+        build_net("tfeat", 64)
+    assert build_net("hardtfeat", 128)(torch.zeros(2, 1, 32, 32)).shape == (2, 128)
+
+
+@pytest.mark.parametrize("name", ["tfeat128", "hardtfeat128"])
+def test_converted_teachers_match_the_published_nets(shared_data, tmp_path, name):
+    from descriptors.cnn import load_cnn_descriptor
+    from descriptors.tfeat import EXTERNAL_MODELS, convert_external, load_hardtfeat, load_tfeat
+
+    out = convert_external(name, shared_data, tmp_path)
+    arch, relative, _, _ = EXTERNAL_MODELS[name]
+    original = (load_tfeat if arch == "tfeat" else load_hardtfeat)(shared_data / relative)
+    patches = np.random.default_rng(3).integers(0, 256, (20, 32, 32), dtype=np.uint8)
+    with torch.no_grad():
+        expected = original(torch.from_numpy(patches).unsqueeze(1).float()).numpy()
+    np.testing.assert_allclose(load_cnn_descriptor(out, binary=False).describe_patches(patches), expected, atol=1e-5)
+    card = out.with_suffix(".md").read_text()
+    assert "MIT" in card and "Permission is hereby granted" in card and "Copyright (c) 2018" in card
+    # the shipped file is this very conversion
+    from descriptors.weights import WEIGHTS_DIR
+
+    shipped = load_cnn_descriptor(WEIGHTS_DIR / f"{name}.pt", binary=False).describe_patches(patches)
+    np.testing.assert_allclose(shipped, expected, atol=1e-5)
+
+
+def test_sampson_distance_of_exact_and_shifted_matches():
+    from descriptors.realpairs import _skew, sampson_px
+
+    rng = np.random.default_rng(1)
+    R, t = np.eye(3), np.array([-0.11, 0.0, 0.0])
+    X = np.column_stack([rng.uniform(-2, 2, 50), rng.uniform(-1, 1, 50), rng.uniform(2, 8, 50)])
+    x0 = X[:, :2] / X[:, 2:]
+    X1 = X @ R.T + t
+    x1 = X1[:, :2] / X1[:, 2:]
+    E = _skew(t) @ R
+    assert sampson_px(E, x0, x1, 458.0).max() < 1e-6
+    shifted = x1 + np.array([0.0, 4.0 / 458.0])  # 4 px off the (horizontal) epipolar line
+    np.testing.assert_allclose(sampson_px(E, x0, shifted, 458.0), 4.0 / np.sqrt(2), rtol=0.05)
+
+
+def test_real_stereo_frames_rank_sensibly(shared_data):
+    from descriptors import default_registry
+    from descriptors.realpairs import evaluate_stereo, read_stereo_frames
+
+    frames = read_stereo_frames(shared_data / "euroc_v101_micro", every=45)
+    assert len(frames.pairs) == 3
+    assert abs(np.linalg.norm(frames.T_c1_c0[:3, 3]) - 0.11) < 0.01  # the stereo baseline
+    brief = evaluate_stereo(default_registry().make("brief256"), frames)
+    assert brief["matches"] > 60 and brief["inliers"] > 0.6 * brief["matches"] and brief["precision"] > 0.7
+
+
+def test_ablation_summary_is_mean_and_sample_std():
+    from descriptors.ablation import METRICS, summarise
+
+    rows = [{"run": f"arm-s{s}", "seed": s, **{k: float(s) for k in METRICS}} for s in (1, 2, 3)]
+    stats = summarise(rows)["arm"]
+    assert stats["seeds"] == [1, 2, 3]
+    assert stats["graf_aligned_fpr95"] == {"mean": 2.0, "std": 1.0}
+
+
+def test_snapshot_exports_the_last_checkpoint(tmp_path, capsys):
+    config = tmp_path / "plain.yaml"
+    config.write_text(open("descriptors/configs/student64-nodistill.yaml").read())
+    args = ["descriptors", "train", "--config", str(config), "--quick", "--work-dir", str(tmp_path / "w")]
+    assert main(args + ["--snapshot"]) == 1  # nothing trained yet
+    assert "no checkpoint to export" in capsys.readouterr().err
+    assert main(args + ["--no-progress"]) == 0
+    out = tmp_path / "snap"
+    assert main(args + ["--snapshot", "--weights-dir", str(out)]) == 0
+    from descriptors.weights import load_weights
+
+    _, info = load_weights(out / "student64-nodistill.pt")
+    assert info.meta["steps"] == 3 and "Snapshot at step 3 of 3" in (out / "student64-nodistill.md").read_text()
