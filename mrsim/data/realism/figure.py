@@ -103,6 +103,17 @@ def _against_gap(ax, report, prefix: str, title: str) -> None:
         ax.legend(fontsize=8)
 
 
+def _ratios(ax, report) -> None:
+    """The headline ratios as text, in the spare panel."""
+    rows = {r.key: r for r in report.rows()}
+    lines = ["synthetic / real (medians)", ""]
+    for key in BOXED:
+        ratio = rows[key].ratio
+        lines.append(f"{SHORT[key]}: " + (f"{ratio:.2f}x" if np.isfinite(ratio) else "-"))
+    ax.text(0.02, 0.98, "\n".join(lines), va="top", ha="left", fontsize=9, family="monospace",
+            transform=ax.transAxes)
+
+
 def realism_figure(report):
     """A matplotlib Figure (Agg) of ``report``; the caller saves and closes it."""
     import matplotlib
@@ -125,6 +136,8 @@ def realism_figure(report):
     _against_gap(rest[2], report, "moving_brief_inliers", "moving: BRIEF F-RANSAC inliers")
     for ax in rest[3:]:
         ax.set_axis_off()
+    if len(rest) > 3:
+        _ratios(rest[3], report)
     appearance = report.appearance or "default"
     fig.suptitle(f"realism: synthetic (appearance {appearance}) against real cam0 frames",
                  fontsize=12)
