@@ -183,7 +183,8 @@ def _add_realism(sub) -> None:
                               "(without one, still/moving is decided from the images)")
     realism.add_argument("--no-real", action="store_true", help="synthetic column only")
     realism.add_argument("--appearance", default=None, metavar="NAME",
-                         help="appearance of the synthetic world (default: the world's default)")
+                         help="appearance of the synthetic world (default: the world's default, "
+                              "euroc)")
     realism.add_argument("--frames", type=int, default=40, metavar="N",
                          help="frames spread over each sequence for per-frame statistics (40)")
     realism.add_argument("--static-pairs", type=int, default=24, metavar="N",

@@ -237,6 +237,8 @@ def fake_synth(monkeypatch):
     fake = types.ModuleType("mrsim.data.synth")
     fake.KNOWN_SEQUENCES = ("MH_01", "MH_02", "MH_03")
     fake.APPEARANCES = ("easy", "euroc", "hard")
+    fake.DEFAULT_APPEARANCE = "euroc"
+    fake.get_appearance = lambda name, where="world.appearance": name  # checked by the caller
     fake.calls = []
 
     def make_sequence(name, seed=0, duration_s=None, appearance="euroc", **_):
@@ -290,8 +292,8 @@ def test_cli_builds_the_synthetic_world_with_the_appearance_asked_for(capsys, fa
 
 @pytest.mark.parametrize("argv, message", [
     (["--sequence", "MH_1"], "unknown synthetic sequence 'MH_1' (did you mean"),
-    (["--appearance", "eurco"], "unknown appearance 'eurco' (did you mean 'euroc'?) "
-                                "(known: easy, euroc, hard)"),
+    (["--appearance", "eurco"], "--appearance: unknown appearance 'eurco' (did you mean "
+                                "'euroc'?); allowed: easy, euroc, hard"),
     (["--frames", "0"], "--frames must be a positive whole number, got 0"),
     (["--duration", "-1"], "--duration must be > 0 seconds"),
     (["--static-pairs", "-2"], "--static-pairs must be >= 0, got -2"),

@@ -59,7 +59,7 @@ class Row:
 @dataclass(frozen=True)
 class RealismReport:
     sources: tuple[SourceSamples, ...]
-    appearance: str | None  # the synthetic world's appearance (None: the build's only world)
+    appearance: str | None  # the synthetic world's appearance (None: a world without any)
 
     def of_kind(self, kind: str) -> tuple[SourceSamples, ...]:
         return tuple(s for s in self.sources if s.kind == kind)
@@ -122,7 +122,7 @@ def table_text(report: RealismReport) -> str:
                          for i, (c, w) in enumerate(zip(cells, widths))).rstrip()
 
     title = ("synthetic appearance: " + report.appearance) if report.appearance else \
-        "synthetic appearance: the build's default world"
+        "synthetic appearance: none (a world without appearances)"
     out = [title, "", line(header), line(["-" * w for w in widths]), *map(line, body), ""]
     out += report.notes()
     return "\n".join(out)
@@ -184,25 +184,30 @@ def write_report(report: RealismReport, out_dir: str | os.PathLike) -> list[Path
 # -- opening the sources -----------------------------------------------------------------------
 
 
-def check_appearance(appearance: str | None) -> None:
-    """An unknown appearance name is a one-line error; so is asking for one in a build whose
-    synthetic world has no appearances."""
-    if appearance is None:
-        return
+def check_appearance(appearance: str | None) -> str | None:
+    """The appearance name to build the synthetic world with: ``appearance``, or the world's
+    default (None where the world has no appearances). An unknown name is a one-line error; so
+    is asking for one in a build whose synthetic world has no appearances."""
     from mrsim.data import synth
 
     known = tuple(getattr(synth, "APPEARANCES", ()))
+    if appearance is None:
+        return getattr(synth, "DEFAULT_APPEARANCE", None)
     if not known:
         raise ConfigError(f"--appearance '{appearance}': this build's synthetic world has no "
                           "appearances (leave the option out)")
+    if hasattr(synth, "get_appearance"):
+        synth.get_appearance(appearance, where="--appearance")
     if appearance not in known:
-        raise ConfigError(f"unknown appearance '{appearance}'{did_you_mean(appearance, known)} "
-                          f"(known: {allowed_list(known)})")
+        raise ConfigError(f"--appearance: unknown appearance '{appearance}'"
+                          f"{did_you_mean(appearance, known)}; allowed: {allowed_list(known)}")
+    return appearance
 
 
 def open_synthetic(name: str, *, seed: int = 0, appearance: str | None = None,
                    duration_s: float | None = None):
-    """The synthetic sequence ``name`` with ``appearance`` (passed on only when given)."""
+    """The synthetic sequence ``name`` with ``appearance`` (passed on only when given: None
+    builds the world's default)."""
     from mrsim.data.sources import synthetic_sequence
 
     check_appearance(appearance)
@@ -231,7 +236,7 @@ def build_report(sequences=DEFAULT_SEQUENCES, real=(), *, ground_truths=(),
     if len(ground_truths) > len(real):
         raise ConfigError(f"{len(ground_truths)} ground-truth files for {len(real)} real "
                           "folders: give at most one per --real folder, in the same order")
-    check_appearance(appearance)
+    shown_appearance = check_appearance(appearance)
     opened = [(SYNTHETIC, open_synthetic(name, seed=seed, appearance=appearance,
                                          duration_s=duration_s)) for name in sequences]
     gts = list(ground_truths) + [None] * (len(real) - len(ground_truths))
@@ -241,7 +246,7 @@ def build_report(sequences=DEFAULT_SEQUENCES, real=(), *, ground_truths=(),
         measure_sequence(seq, kind, frames=frames, static_windows=static_windows,
                          moving_windows=moving_windows, name=name)
         for (kind, seq), name in zip(opened, names))
-    return RealismReport(sources=measured, appearance=appearance)
+    return RealismReport(sources=measured, appearance=shown_appearance)
 
 
 def _unique_names(names: list[str]) -> list[str]:
