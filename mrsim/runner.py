@@ -42,7 +42,8 @@ def _open_sequences(sc: Scenario) -> list:
     for r in sc.robots:
         key = (r.source, r.ground_truth)
         if key not in cache:
-            kwargs = {"base_dir": sc.base_dir, "seed": sc.data_seed}
+            kwargs = {"base_dir": sc.base_dir, "seed": sc.data_seed,
+                      "appearance": sc.world.appearance}
             if r.ground_truth:
                 kwargs["ground_truth"] = r.ground_truth
             cache[key] = open_source(r.source, **kwargs)

@@ -39,6 +39,7 @@ ALIASES: dict[str, str] = {
     "window_features": "features.window",
     "send_policy": "send.policy",
     "odometry": "odometry.preset",
+    "appearance": "world.appearance",
 }
 
 
@@ -128,6 +129,20 @@ class ServerSpec:
 
 
 @dataclass(frozen=True)
+class WorldSpec:
+    appearance: str = _f("euroc", doc="how the synthetic hall looks: easy (world v1), euroc "
+                         "(calibrated against real EuRoC frames) or hard; real folders ignore it")
+
+    def validate(self, where: str) -> None:
+        from mrsim.data.synth.appearance import get_appearance
+
+        get_appearance(self.appearance, f"{where}.appearance" if where else "appearance")
+
+
+LEGACY_APPEARANCE = "easy"  # the world every run made before world.appearance existed
+
+
+@dataclass(frozen=True)
 class Scenario:
     name: str
     robots: tuple[RobotSpec, ...]
@@ -140,6 +155,7 @@ class Scenario:
     network: NetworkSpec = _f(NetworkSpec())
     send: SendSpec = _f(SendSpec())
     server: ServerSpec = _f(ServerSpec())
+    world: WorldSpec = _f(WorldSpec())
     duration_s: float | None = _f(None, gt=0.0, doc="stop the simulation after this time")
     base_dir: str = field(default=".", repr=False, compare=False)
 
@@ -157,9 +173,18 @@ class Scenario:
         return to_dict(self)
 
     def config_hash(self) -> str:
-        """Hash of the resolved configuration (what decides the results)."""
-        blob = json.dumps(to_dict(self, for_hash=True), sort_keys=True, separators=(",", ":"))
+        """Hash of the resolved configuration (what decides the results). ``world`` counts
+        only where it changes the data: not for real folders, and not for the ``easy`` world
+        every run was made in before the field existed (those runs keep their ids)."""
+        data = to_dict(self, for_hash=True)
+        if self.world.appearance == LEGACY_APPEARANCE or not self.uses_synthetic_world:
+            data.pop("world")
+        blob = json.dumps(data, sort_keys=True, separators=(",", ":"))
         return hashlib.sha256(blob.encode()).hexdigest()[:16]
+
+    @property
+    def uses_synthetic_world(self) -> bool:
+        return any(str(r.source).strip().startswith("synthetic:") for r in self.robots)
 
     def robot_uplink(self, robot: RobotSpec) -> str:
         return robot.uplink or self.network.uplink

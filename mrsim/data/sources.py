@@ -20,8 +20,10 @@ _KINDS = (SYNTHETIC, EUROC)
 _KIND_PREFIX = re.compile(r"^([A-Za-z][A-Za-z0-9_-]+):(.*)$")
 
 
-def synthetic_sequence(name: str, *, seed: int = 0, duration_s: float | None = None) -> Sequence:
-    """The synthetic stand-in of sequence ``name``; an unknown name lists the known ones."""
+def synthetic_sequence(name: str, *, seed: int = 0, duration_s: float | None = None,
+                       appearance: str | None = None) -> Sequence:
+    """The synthetic stand-in of sequence ``name`` seen with ``appearance`` (default: the
+    calibrated ``euroc``); an unknown name lists the known ones."""
     try:
         from mrsim.data import synth
     except ModuleNotFoundError as exc:
@@ -36,7 +38,10 @@ def synthetic_sequence(name: str, *, seed: int = 0, duration_s: float | None = N
             f"unknown synthetic sequence '{name}'{did_you_mean(name, known)} "
             f"(known: {allowed_list(known)})"
         )
-    return synth.make_sequence(name, seed=seed, duration_s=duration_s)
+    if appearance is None:
+        appearance = synth.DEFAULT_APPEARANCE
+    look = synth.get_appearance(appearance)
+    return synth.make_sequence(name, seed=seed, duration_s=duration_s, appearance=look)
 
 
 def open_source(
@@ -45,11 +50,13 @@ def open_source(
     base_dir: str | os.PathLike | None = None,
     seed: int = 0,
     ground_truth: str | os.PathLike | None = None,
+    appearance: str | None = None,
 ) -> Sequence:
     """A :class:`Sequence` from ``synthetic:NAME``, ``euroc:PATH`` or ``PATH``.
 
     ``ground_truth`` (a TUM or EuRoC-CSV file, relative to ``base_dir``) replaces an ASL
-    folder's own ground truth; ``seed`` drives the synthetic world's noise.
+    folder's own ground truth; ``seed`` drives the synthetic world's noise and ``appearance``
+    picks how it looks (real folders look as they were recorded).
     """
     spec = str(spec).strip()
     kind, rest = EUROC, spec
@@ -65,7 +72,7 @@ def open_source(
     if kind == SYNTHETIC:
         if ground_truth is not None:
             raise ConfigError(f"ground_truth applies to ASL folders only, not to '{spec}'")
-        return synthetic_sequence(rest, seed=seed)
+        return synthetic_sequence(rest, seed=seed, appearance=appearance)
 
     from mrsim.data.euroc import EurocSequence
 

@@ -35,16 +35,26 @@ class FrameFeatures:
 
 
 class FeatureCamera:
-    """What features are measured in: the (rectified, undistorted) cam0 of a sequence."""
+    """What features are measured in: the (rectified, undistorted) cam0 of a sequence. A
+    sequence with depth (synthetic) but a distorted cam0 is undistorted onto cam0's own ``K``,
+    the frame its depth is given in."""
 
     def __init__(self, sequence: Sequence):
         self.sequence = sequence
         self._rect = None
         cam = sequence.cam0
         self.T_B_C = cam.T_B_C  # feature camera -> body
+        self._undistort = None
         if sequence.has_depth or sequence.cam1 is None:
             self.K = cam.K
             self.baseline_m = None
+            if cam.is_distorted:  # raw frames go through the undistortion real frames get
+                import cv2
+
+                size = (int(cam.width_px), int(cam.height_px))
+                self._undistort = cv2.initUndistortRectifyMap(
+                    cam.K, np.asarray(cam.distortion, np.float64), None, cam.K, size,
+                    cv2.CV_16SC2)
         else:
             from mrsim.data.rectify import stereo_rectification
 
@@ -57,6 +67,10 @@ class FeatureCamera:
 
     def images(self, index: int) -> tuple[np.ndarray, np.ndarray | None]:
         img0 = self.sequence.image(index, 0)
+        if self._undistort is not None:
+            import cv2
+
+            return cv2.remap(img0, *self._undistort, cv2.INTER_LINEAR), None
         if self._rect is None:
             return img0, None
         img1 = self.sequence.image(index, 1)

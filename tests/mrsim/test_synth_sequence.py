@@ -1,14 +1,22 @@
-"""``make_sequence``: the public API, determinism, caching, and geometry the images obey."""
+"""``make_sequence``: the public API, determinism, caching, and geometry the images obey.
+
+These tests pin the ``easy`` world (world v1, kept bit-identical); the calibrated appearances
+are tested in ``test_synth_appearance.py``."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from mrsim.data.synth import KNOWN_SEQUENCES, SyntheticSequence, make_sequence
+import functools
+
+from mrsim.data.synth import KNOWN_SEQUENCES, SyntheticSequence
+from mrsim.data.synth import make_sequence as _make_sequence
 from mrsim.data.synth.sequence import T_B_C0, T_B_C1
 from mrsim.data.types import Sequence, Trajectory
 from mrsim.errors import ConfigError, DatasetError
+
+make_sequence = functools.partial(_make_sequence, appearance="easy")
 
 
 @pytest.fixture(scope="module")

@@ -41,12 +41,14 @@ def _clip_near(poly_cam: np.ndarray, near_m: float) -> np.ndarray:
 class Renderer:
     """Renders a :class:`World` through a distortion-free :class:`PinholeCamera`."""
 
-    def __init__(self, world: World, camera: PinholeCamera, near_m: float = NEAR_M):
+    def __init__(self, world: World, camera: PinholeCamera, near_m: float = NEAR_M,
+                 mip_bias: float = 0.0):
         if camera.is_distorted:
             raise ValueError("the synthetic renderer draws undistorted pinhole images only")
         self.world = world
         self.camera = camera
         self.near_m = near_m
+        self.mip_bias = float(mip_bias)  # < 0: sharper texture levels (and more aliasing)
         self.width, self.height = int(camera.width_px), int(camera.height_px)
         self.K = camera.K
         self._K_inv = np.linalg.inv(self.K)
@@ -64,23 +66,26 @@ class Renderer:
              [0, fv, cv + 0.5 + m], [0, -fv, h - 0.5 + m - cv]]
         )
 
-    def render(self, T_world_cam: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def render(self, T_world_cam: np.ndarray, face_ids: bool = False):
         """Grey uint8 (H, W) image and inverse depth float32 (H, W) (1/metres; 0 where nothing
-        was drawn) seen from ``T_world_cam`` (camera: x right, y down, z forward)."""
+        was drawn) seen from ``T_world_cam`` (camera: x right, y down, z forward). With
+        ``face_ids``, also the int16 (H, W) index of the face seen at each pixel (-1: none)."""
         import cv2
 
         T = np.asarray(T_world_cam, dtype=np.float64)
         R_wc, C = T[:3, :3], T[:3, 3]
         image = np.zeros((self.height, self.width), np.uint8)
         inv_depth = np.zeros((self.height, self.width), np.float32)
+        ids = np.full((self.height, self.width), -1, np.int16) if face_ids else None
         faces, polygons = self._visible_faces(R_wc, C)
         if faces.size:
             maps, levels, planes = self._face_maps(faces, polygons, R_wc, C)
             for k, f in enumerate(faces):
                 tex = self.world.mips[f][levels[k]]
                 px, box = polygons[k]
-                self._draw_face(tex, px, box, maps[k], planes[k], image, inv_depth, cv2)
-        return image, inv_depth
+                self._draw_face(tex, px, box, maps[k], planes[k], image, inv_depth, cv2,
+                                ids, int(f))
+        return (image, inv_depth, ids) if face_ids else (image, inv_depth)
 
     # -- culling, clipping and per-face set-up -------------------------------------------------
 
@@ -133,7 +138,7 @@ class Renderer:
         centre[off_plane] = centroid[off_plane]
         q2 = np.einsum("fi,fi->f", M0[:, 2, :2], centre) + M0[:, 2, 2]
         footprint2 = np.abs(np.linalg.det(M0)) / np.maximum(np.abs(q2) ** 3, 1e-300)
-        wanted = np.round(0.5 * np.log2(np.maximum(footprint2, 1e-18)))
+        wanted = np.round(0.5 * np.log2(np.maximum(footprint2, 1e-18)) + self.mip_bias)
         levels = np.array([int(np.clip(L, 0, len(self.world.mips[f]) - 1))
                            for L, f in zip(wanted, faces)])
         # cv2.pyrDown keeps every second texel: level-L texel s is level-0 texel 2**L * s
@@ -143,7 +148,8 @@ class Renderer:
 
     # -- rasterisation -------------------------------------------------------------------------
 
-    def _draw_face(self, tex, poly_px, box, M_tex_from_px, plane, image, inv_depth, cv2) -> None:
+    def _draw_face(self, tex, poly_px, box, M_tex_from_px, plane, image, inv_depth, cv2,
+                   ids=None, face: int = -1) -> None:
         x0, y0, x1, y1 = box
         a, b, c = float(plane[0]), float(plane[1]), float(plane[2])
         zb = inv_depth[y0:y1, x0:x1]
@@ -169,3 +175,6 @@ class Renderer:
         sub = mask[by : by + bh, bx : bx + bw]
         cv2.copyTo(warped, sub, image[y0 + by : y0 + by + bh, x0 + bx : x0 + bx + bw])
         cv2.copyTo(iz[by : by + bh, bx : bx + bw], sub, zb[by : by + bh, bx : bx + bw])
+        if ids is not None:
+            roi = ids[y0 + by : y0 + by + bh, x0 + bx : x0 + bx + bw]
+            roi[sub > 0] = face

@@ -15,6 +15,9 @@ from collections import OrderedDict
 
 import numpy as np
 
+from mrsim.data.synth.appearance import (
+    DEFAULT_APPEARANCE, EUROC_CAM0_DISTORTION, EUROC_CAM1_DISTORTION, Appearance, get_appearance,
+)
 from mrsim.data.synth.photometric import DEFAULT_PHOTOMETRIC, Photometric, PhotometricParams
 from mrsim.data.synth.trajectories import PLANS, SmoothFlight
 from mrsim.data.types import ImuData, PinholeCamera, Sequence, Trajectory
@@ -42,11 +45,12 @@ T_B_C1 = np.array([
 ])
 
 
-def euroc_camera(T_B_C: np.ndarray) -> PinholeCamera:
-    """EuRoC cam0's pinhole geometry, rendered (and declared) without distortion."""
+def euroc_camera(T_B_C: np.ndarray, distortion=(0.0, 0.0, 0.0, 0.0)) -> PinholeCamera:
+    """EuRoC cam0's pinhole geometry with ``distortion`` (radial-tangential k1 k2 p1 p2; the
+    ``easy`` world renders and declares none)."""
     return PinholeCamera(
         width_px=752, height_px=480, fu=458.654, fv=457.296, cu=367.215, cv=248.375,
-        distortion_model="radial-tangential", distortion=(0.0, 0.0, 0.0, 0.0),
+        distortion_model="radial-tangential", distortion=tuple(float(d) for d in distortion),
         T_B_C=np.array(T_B_C, dtype=np.float64), rate_hz=float(CAMERA_RATE_HZ),
     )
 
@@ -57,11 +61,16 @@ class SyntheticSequence(Sequence):
     source = "synthetic"
 
     def __init__(self, name: str, seed: int, origin: str, ground_truth: Trajectory,
-                 imu: ImuData, photometric: PhotometricParams = DEFAULT_PHOTOMETRIC):
+                 imu: ImuData, photometric: PhotometricParams = DEFAULT_PHOTOMETRIC,
+                 appearance: str | Appearance = "easy"):
         self.name = name
         self.seed = int(seed)
         self.origin = origin
-        self.cam0, self.cam1 = euroc_camera(T_B_C0), euroc_camera(T_B_C1)
+        self.appearance = get_appearance(appearance)
+        lens = self.appearance.distortion
+        self.cam0 = euroc_camera(T_B_C0, EUROC_CAM0_DISTORTION if lens else (0.0,) * 4)
+        self.cam1 = euroc_camera(T_B_C1, EUROC_CAM1_DISTORTION if lens else (0.0,) * 4)
+        self._lighting = None
         self.ground_truth = ground_truth
         self.imu = imu
         step = IMU_RATE_HZ // CAMERA_RATE_HZ
@@ -114,6 +123,13 @@ class SyntheticSequence(Sequence):
         pose_key = int.from_bytes(hashlib.blake2b(T.tobytes(), digest_size=8).digest(), "little")
         return self._draw(T, cam, t_ns=None, noise_key=pose_key)
 
+    def exposure(self, index: int, cam: int = 0):
+        """The auto-exposure's choice for a frame (``None`` in the ``easy`` world)."""
+        if self.appearance.legacy:
+            return None
+        t_ns = self._t_ns(index)
+        return self._hall_draw(self.T_world_cam(index, cam), cam, t_ns, 0)[2]
+
     def render_at(self, t_ns: int, cam: int = 0) -> tuple[np.ndarray, np.ndarray]:
         """Grey image and depth at any timestamp inside the ground truth (not only frames)."""
         T = self.ground_truth.pose_at(int(t_ns)) @ self.camera(cam).T_B_C
@@ -140,6 +156,9 @@ class SyntheticSequence(Sequence):
             self._memo.popitem(last=False)
 
     def _draw(self, T_world_cam, cam: int, t_ns: int | None, noise_key: int):
+        if not self.appearance.legacy:
+            grey, depth, _ = self._hall_draw(T_world_cam, cam, t_ns, noise_key)
+            return grey, depth
         renderer = self._renderer(cam)
         ideal, inv_depth = renderer.render(T_world_cam)
         if self._photometric is None:
@@ -154,12 +173,42 @@ class SyntheticSequence(Sequence):
             depth[inv_depth <= 0] = np.nan
         return grey, depth
 
+    def _hall_draw(self, T_world_cam, cam: int, t_ns: int | None, noise_key: int):
+        """Raw frame, exact undistorted depth and exposure through :class:`HallCamera`."""
+        from mrsim.data.synth.lighting import lighting_state
+
+        if self._lighting is None:
+            self._lighting = lighting_state(self.name, self.appearance)
+        pose_at = None
+        if t_ns is not None:
+            T_C = self.camera(cam).T_B_C
+            gt = self.ground_truth
+
+            def pose_at(dt_s: float) -> np.ndarray:
+                return gt.pose_at(int(t_ns + round(dt_s * 1e9)), clamp=True) @ T_C
+        stamp = int(t_ns) if t_ns is not None else int(noise_key) ^ (1 << 62)
+        return self._renderer(cam).record(
+            T_world_cam, self._lighting, t_s=None if t_ns is None else (t_ns - T0_NS) * 1e-9,
+            stamp=stamp, pose_at=pose_at)
+
     def _renderer(self, cam: int):
+        if not self.appearance.legacy:
+            return self._hall_camera(cam)
         if cam not in self._renderers:
             from mrsim.data.synth.render import Renderer
             from mrsim.data.synth.world import WORLD_SEED, build_world
 
             self._renderers[cam] = Renderer(build_world(WORLD_SEED), self.camera(cam))
+        return self._renderers[cam]
+
+    def _hall_camera(self, cam: int):
+        if cam not in self._renderers:
+            from mrsim.data.synth.hall_camera import HallCamera
+            from mrsim.data.synth.world import WORLD_SEED, build_world
+
+            world = build_world(WORLD_SEED, self.appearance.textures)
+            self._renderers[cam] = HallCamera(world, self.camera(cam), self.appearance,
+                                              self.seed, cam)
         return self._renderers[cam]
 
     def _cache(self):
@@ -177,6 +226,7 @@ class SyntheticSequence(Sequence):
             "T_world_cam": [repr(float(v)) for v in self.T_world_cam(index, cam).ravel()],
             "cam": cam, "seed": self.seed, "t_ns": self._t_ns(index),
             "photometric": repr(self._photometric_params),
+            **({} if self.appearance.legacy else {"appearance": repr(self.appearance)}),
         }
 
 
@@ -218,16 +268,20 @@ def _trajectory_digest(trajectory: Trajectory) -> str:
 
 
 def make_sequence(name: str, seed: int = 0, duration_s: float | None = None,
-                  trajectory: Trajectory | None = None) -> SyntheticSequence:
+                  trajectory: Trajectory | None = None,
+                  appearance: str | Appearance = DEFAULT_APPEARANCE) -> SyntheticSequence:
     """The synthetic stand-in of EuRoC sequence ``name`` (one of ``KNOWN_SEQUENCES``), or,
     with ``trajectory`` (``T_world_body``, e.g. a real ground truth read from TUM), a sequence
     rendered along that trajectory and labelled ``name``. ``duration_s`` keeps only the first
-    seconds (the same frames as the full sequence). Deterministic in ``seed``."""
+    seconds (the same frames as the full sequence). ``appearance`` names how the hall looks
+    (:data:`APPEARANCE_NAMES`; geometry is the same in all). Deterministic in ``seed``."""
     from scipy.spatial.transform import Rotation
 
     from mrsim.data.synth.imu import synthesize_imu
-    from mrsim.data.synth.world import WORLD_VERSION
+    from mrsim.data.synth.world import HALL_WORLD_VERSION, WORLD_VERSION
 
+    look = get_appearance(appearance)
+    world = WORLD_VERSION if look.legacy else f"{HALL_WORLD_VERSION}-{look.name}"
     if trajectory is None and name not in KNOWN_SEQUENCES:
         raise DatasetError(
             f"unknown synthetic sequence '{name}'{did_you_mean(name, KNOWN_SEQUENCES)} "
@@ -242,10 +296,10 @@ def make_sequence(name: str, seed: int = 0, duration_s: float | None = None,
         raise ConfigError(f"duration_s must be a positive number of seconds, got {duration_s!r}")
     if trajectory is None:
         t_ns, p, R, vel, truth = _flight_states(name, seed)
-        origin = f"synthetic:{name} (world {WORLD_VERSION}, seed {seed})"
+        origin = f"synthetic:{name} (world {world}, seed {seed})"
     else:
         t_ns, p, R, vel, truth = _given_states(trajectory)
-        origin = (f"synthetic:{name} (world {WORLD_VERSION}, seed {seed}, "
+        origin = (f"synthetic:{name} (world {world}, seed {seed}, "
                   f"trajectory {_trajectory_digest(trajectory)})")
     rng = np.random.Generator(np.random.PCG64(np.random.SeedSequence([int(seed), 0x1AA])))
     imu, b_g, b_a = synthesize_imu(truth, rng, rate_hz=IMU_RATE_HZ)
@@ -261,4 +315,4 @@ def make_sequence(name: str, seed: int = 0, duration_s: float | None = None,
         gyro_random_walk=imu.gyro_random_walk, accel_noise_density=imu.accel_noise_density,
         accel_random_walk=imu.accel_random_walk, rate_hz=imu.rate_hz,
     )
-    return SyntheticSequence(name, seed, origin, gt, imu)
+    return SyntheticSequence(name, seed, origin, gt, imu, appearance=look)

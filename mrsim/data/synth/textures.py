@@ -165,11 +165,12 @@ def draw_stripes(img, rng, x0, y0, x1, y1, period_px) -> None:
     img[y0:y1, x0:x1] = patch
 
 
-def blend_sample(img, rng, alpha_range, scale_range, box=None) -> None:
-    """Blend a rotated, scaled crop of a sample photograph into ``img`` (or into ``box``)."""
+def blend_sample(img, rng, alpha_range, scale_range, box=None, samples=None) -> None:
+    """Blend a rotated, scaled crop of a sample photograph (from ``samples``, default
+    :func:`sample_images`) into ``img`` (or into ``box``)."""
     import cv2
 
-    samples = sample_images()
+    samples = sample_images() if samples is None else samples
     if not samples:
         return
     src = samples[int(rng.integers(len(samples)))]

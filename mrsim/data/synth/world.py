@@ -22,7 +22,9 @@ from mrsim.data.synth.layout import Box
 # Sequences name the world in their ``origin`` ("synthetic:MH_01 (world v1, seed 0)"), which
 # downstream caches (features) key on: bump it whenever the hall's appearance changes (layout,
 # texture recipe, renderer).
-WORLD_VERSION = "v1"
+WORLD_VERSION = "v1"  # the glyph world (appearance ``easy``)
+HALL_WORLD_VERSION = "v2"  # the machine-hall materials (appearances ``euroc`` and ``hard``)
+RECIPES = ("glyph", "hall")
 WORLD_SEED = 1403636579  # one hall shared by every sequence, whatever the sequence's own seed
 TEXEL_M = 0.012  # texture resolution on every surface
 FLOOR_TILE_M = 2.5
@@ -122,7 +124,7 @@ def texture_shape(faces: FaceSet) -> np.ndarray:
 
 
 def generate_textures(faces: FaceSet, seed: int) -> list[np.ndarray]:
-    """One unique uint8 texture per face, each from its own random stream."""
+    """One unique uint8 texture per face, each from its own random stream (world v1: glyphs)."""
     from mrsim.data.synth.textures import make_texture
 
     shapes = texture_shape(faces)
@@ -131,6 +133,47 @@ def generate_textures(faces: FaceSet, seed: int) -> list[np.ndarray]:
         rng = np.random.Generator(np.random.PCG64(np.random.SeedSequence([seed, 0x7E7, i])))
         shade = 0.78 + 0.22 * float(faces.normal_xyz[i] @ _LIGHT_DIR)
         out.append(make_texture(kind, tuple(shapes[i]), rng, TEXEL_M, shade))
+    return out
+
+
+def face_owners(boxes: tuple[Box, ...]) -> list[tuple[int, int]]:
+    """Per face of :func:`build_faces`: (box index, side) with sides 0-3 vertical and 4 the top;
+    (-1, -1) for the hall's own floor, ceiling and wall tiles."""
+    n_hall = len(_hall_faces())
+    return [(-1, -1)] * n_hall + [(b, side) for b in range(len(boxes)) for side in range(5)]
+
+
+def box_models(boxes: tuple[Box, ...], seed: int) -> list[int]:
+    """Which model each box is (boxes of one model share their skin)."""
+    from mrsim.data.synth.materials import MODELS_PER_KIND
+
+    rng = np.random.Generator(np.random.PCG64(np.random.SeedSequence([seed, 0x30D])))
+    return [int(rng.integers(MODELS_PER_KIND.get(b.kind, 1))) for b in boxes]
+
+
+def generate_albedo(faces: FaceSet, boxes: tuple[Box, ...], seed: int) -> list[np.ndarray]:
+    """Machine-hall albedo textures (the ``hall`` recipe): hall tiles each unique, boxes cropped
+    from their model's skin at the floor (bottom-left) so that boxes of one model look alike."""
+    from mrsim.data.synth.materials import make_albedo, model_skin
+
+    shapes = texture_shape(faces)
+    models = box_models(boxes, seed)
+    skins: dict = {}
+    out = []
+    for i, ((b, side), kind) in enumerate(zip(face_owners(boxes), faces.kinds)):
+        h, w = (int(v) for v in shapes[i])
+        if b < 0:
+            rng = np.random.Generator(np.random.PCG64(np.random.SeedSequence([seed, 0xA1B, i])))
+            out.append(make_albedo(kind, (h, w), rng, TEXEL_M))
+            continue
+        key = (kind, models[b], side)
+        if key not in skins:
+            skins[key] = model_skin(kind, models[b], side, seed, TEXEL_M)
+        skin = skins[key]
+        if skin.shape[0] < h or skin.shape[1] < w:
+            skin = np.pad(skin, ((max(h - skin.shape[0], 0), 0), (0, max(w - skin.shape[1], 0))),
+                          mode="wrap")
+        out.append(np.ascontiguousarray(skin[:h, :w] if side == 4 else skin[-h:, :w]))
     return out
 
 
@@ -146,9 +189,11 @@ def mip_pyramid(texture: np.ndarray, levels: int = MIP_LEVELS) -> tuple[np.ndarr
 class World:
     """The hall: its boxes, its faces and each face's texture pyramid (level 0 = ``TEXEL_M``)."""
 
-    def __init__(self, seed: int, boxes: tuple[Box, ...], faces: FaceSet, textures):
+    def __init__(self, seed: int, boxes: tuple[Box, ...], faces: FaceSet, textures,
+                 recipe: str = "glyph"):
         self.seed = seed
-        self.version = WORLD_VERSION
+        self.recipe = recipe
+        self.version = WORLD_VERSION if recipe == "glyph" else HALL_WORLD_VERSION
         self.boxes = boxes
         self.faces = faces
         self.mips = [mip_pyramid(t) for t in textures]
@@ -156,7 +201,7 @@ class World:
     @property
     def key(self) -> dict:
         """What decides this world's appearance, for content-addressed caches."""
-        return appearance_key(self.seed, len(self.faces))
+        return appearance_key(self.seed, len(self.faces), self.recipe)
 
     @property
     def texture_bytes(self) -> int:
@@ -167,35 +212,45 @@ class World:
         return layout.box_clearance_m(points_xyz, self.boxes)
 
 
-def appearance_key(seed: int, n_faces: int) -> dict:
+def appearance_key(seed: int, n_faces: int, recipe: str = "glyph") -> dict:
     """The world's identity for caches: version, seed, texture recipe and the libraries that
-    draw it (their output may differ between versions)."""
+    draw it (their output may differ between versions). The ``glyph`` key is world v1's."""
     import cv2
     import PIL
     import skimage
 
     from mrsim.data.synth.textures import TEXTURE_VERSION
 
-    return {"world": WORLD_VERSION, "textures": TEXTURE_VERSION, "seed": seed,
-            "texel_m": TEXEL_M, "faces": n_faces,
-            "versions": [skimage.__version__, PIL.__version__, cv2.__version__, np.__version__]}
+    key = {"world": WORLD_VERSION, "textures": TEXTURE_VERSION, "seed": seed,
+           "texel_m": TEXEL_M, "faces": n_faces,
+           "versions": [skimage.__version__, PIL.__version__, cv2.__version__, np.__version__]}
+    if recipe != "glyph":
+        from mrsim.data.synth.materials import MATERIALS_VERSION
+
+        key.update(world=HALL_WORLD_VERSION, textures=f"{recipe}-{MATERIALS_VERSION}")
+    return key
 
 
-@functools.lru_cache(maxsize=2)
-def build_world(seed: int = WORLD_SEED) -> World:
-    """The hall for ``seed`` (``WORLD_SEED`` is the one every sequence uses); built once per
-    process, its textures read from the cache when another process made them already."""
+@functools.lru_cache(maxsize=4)
+def build_world(seed: int = WORLD_SEED, recipe: str = "glyph") -> World:
+    """The hall for ``seed`` (``WORLD_SEED`` is the one every sequence uses) with the textures
+    of ``recipe`` ("glyph": world v1, the ``easy`` appearance; "hall": machine-hall albedo);
+    built once per process, its textures read from the cache when another process made them."""
     from mrsim.cache import ArrayCache
 
+    if recipe not in RECIPES:
+        raise ValueError(f"unknown texture recipe {recipe!r}; allowed: {', '.join(RECIPES)}")
     boxes = layout.hall_layout(seed)
     faces = build_faces(boxes)
-    cache, key = ArrayCache("synth-world"), {"what": "textures", **appearance_key(seed, len(faces))}
+    key = {"what": "textures", **appearance_key(seed, len(faces), recipe)}
+    cache = ArrayCache("synth-world")
     shapes = texture_shape(faces)
     hit = cache.get(key)
     if hit is not None and hit["texels"].size == int(np.prod(shapes, axis=1).sum()):
         splits = np.cumsum(np.prod(shapes, axis=1))[:-1]
         textures = [t.reshape(s) for t, s in zip(np.split(hit["texels"], splits), shapes)]
     else:
-        textures = generate_textures(faces, seed)
+        textures = (generate_textures(faces, seed) if recipe == "glyph"
+                    else generate_albedo(faces, boxes, seed))
         cache.put(key, {"texels": np.concatenate([t.ravel() for t in textures])})
-    return World(seed, boxes, faces, textures)
+    return World(seed, boxes, faces, textures, recipe)
