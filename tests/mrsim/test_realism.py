@@ -342,7 +342,7 @@ def test_real_v101_with_ground_truth_is_still(shared_data):
                     shared_data / "euroc_gt" / "V1_01_easy_original.txt")
     sel = select_frames(seq, frames=4, static_windows=4, moving_windows=2)
     assert sel.motion_from == FROM_GROUND_TRUTH
-    assert sel.examined_frames == 73 and sel.still_frames == 73 and sel.moving == ()
+    assert sel.examined_steps == 73 and sel.still_steps == 73 and sel.moving == ()
     assert all(s >= 21 for s in sel.static)  # ground truth starts 1.04 s after the first frame
 
 

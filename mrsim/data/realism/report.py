@@ -84,8 +84,8 @@ class RealismReport:
             lines.append(
                 f"{s.kind} {s.name}: {len(sel.spread)} frames, {len(sel.static)} static pairs, "
                 f"{len(sel.moving)} moving windows; still/moving from {sel.motion_from} "
-                f"({sel.still_frames} still and {sel.moving_frames} moving frame steps of "
-                f"{sel.examined_frames} examined)  [{s.origin}]")
+                f"({sel.still_steps} still and {sel.moving_steps} moving frame steps of "
+                f"{sel.examined_steps} examined)  [{s.origin}]")
         if not self.of_kind(REAL):
             lines.append("no real frames given (--real ASL_FOLDER): synthetic column only")
         if any(s.selection.motion_from == FROM_IMAGES for s in self.sources):
@@ -105,7 +105,7 @@ def _ratio_text(ratio: float) -> str:
 def table_text(report: RealismReport) -> str:
     """The table a user reads: statistic | synthetic | real | ratio [| one column per source]."""
     header = ["statistic", "synthetic", "real", "ratio"]
-    several = len(report.sources) > 2 or len(report.of_kind(SYNTHETIC)) > 1
+    several = len(report.of_kind(SYNTHETIC)) > 1 or len(report.of_kind(REAL)) > 1
     if several:
         header += [s.name for s in report.sources]
     body = []
@@ -142,7 +142,9 @@ def report_dict(report: RealismReport) -> dict:
             for r in report.rows()],
         "sources": [
             {"name": s.name, "kind": s.kind, "origin": s.origin,
-             "motion_from": s.selection.motion_from,
+             "motion_from": s.selection.motion_from, "still_steps": s.selection.still_steps,
+             "moving_steps": s.selection.moving_steps,
+             "examined_steps": s.selection.examined_steps,
              "spread_frames": list(s.selection.spread), "static_starts": list(s.selection.static),
              "moving_starts": list(s.selection.moving),
              "samples": {k: [float(x) for x in v] for k, v in s.samples.items()}}

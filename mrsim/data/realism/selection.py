@@ -39,9 +39,9 @@ class Selection:
     static: tuple[int, ...]  # first frame of each static window (STATIC_GAP + 1 frames)
     moving: tuple[int, ...]  # first frame of each moving window (max(MOVING_GAPS) + 1 frames)
     motion_from: str  # FROM_GROUND_TRUTH or FROM_IMAGES
-    still_frames: int  # frame steps found still / moving among those examined
-    moving_frames: int
-    examined_frames: int
+    still_steps: int  # frame-to-frame steps found still / moving among those examined
+    moving_steps: int
+    examined_steps: int
 
 
 def spread_indices(n_frames: int, count: int) -> tuple[int, ...]:
@@ -136,6 +136,6 @@ def select_frames(sequence, *, frames: int = 40, static_windows: int = 24,
         spread=spread_indices(n, frames),
         static=_pick(_windows(still, static_len), static_windows, static_len),
         moving=_pick(_windows(moving, moving_len), moving_windows, moving_len),
-        motion_from=source, still_frames=int(still.sum()), moving_frames=int(moving.sum()),
-        examined_frames=int(examined),
+        motion_from=source, still_steps=int(still.sum()), moving_steps=int(moving.sum()),
+        examined_steps=int(examined),
     )
