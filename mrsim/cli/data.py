@@ -28,6 +28,8 @@ def add_parser(subparsers) -> None:
                        help="write calibration, IMU, ground truth and frame lists, no PNGs")
     synth.add_argument("--no-depth", action="store_true", help="leave out depth0/")
     synth.add_argument("--seed", type=int, default=0, help="noise seed (default 0)")
+    synth.add_argument("--appearance", default=None, metavar="NAME",
+                       help="how the hall looks: easy, euroc (default) or hard")
     synth.add_argument("--overwrite", action="store_true", help="replace an existing DIR")
     synth.set_defaults(func=_synth)
 
@@ -39,6 +41,8 @@ def add_parser(subparsers) -> None:
     info.add_argument("--ground-truth", type=Path, default=None, metavar="FILE",
                       help="TUM or EuRoC CSV ground truth to use instead of the folder's own")
     info.add_argument("--seed", type=int, default=0, help="seed of a synthetic source")
+    info.add_argument("--appearance", default=None, metavar="NAME",
+                      help="appearance of a synthetic source: easy, euroc (default) or hard")
     info.set_defaults(func=_info)
     _add_realism(sub)
 
@@ -47,6 +51,7 @@ def _synth(args: argparse.Namespace) -> int:
     write_synthetic(
         args.sequence, args.out, duration_s=args.duration, images=not args.no_images,
         depth=not args.no_depth, seed=args.seed, overwrite=args.overwrite,
+        appearance=args.appearance,
     )
     return 0
 
@@ -54,13 +59,15 @@ def _synth(args: argparse.Namespace) -> int:
 def _info(args: argparse.Namespace) -> int:
     from mrsim.data.sources import open_source
 
-    sequence = open_source(args.source, seed=args.seed, ground_truth=args.ground_truth)
+    sequence = open_source(args.source, seed=args.seed, ground_truth=args.ground_truth,
+                           appearance=args.appearance)
     print("\n".join(info_lines(sequence)))
     return 0
 
 
 def write_synthetic(name: str, out_dir: Path, *, duration_s: float | None, images: bool,
-                    depth: bool, seed: int, overwrite: bool) -> None:
+                    depth: bool, seed: int, overwrite: bool,
+                    appearance: str | None = None) -> None:
     import time
 
     from mrsim.data.asl_writer import write_asl
@@ -70,7 +77,11 @@ def write_synthetic(name: str, out_dir: Path, *, duration_s: float | None, image
     if duration_s is not None and not duration_s > 0:
         raise ConfigError(f"--duration must be > 0 seconds, got {duration_s}")
     t0 = time.perf_counter()
-    sequence = synthetic_sequence(name, seed=seed, duration_s=duration_s)
+    if appearance is not None:
+        from mrsim.data.synth import get_appearance
+
+        get_appearance(appearance, "--appearance")
+    sequence = synthetic_sequence(name, seed=seed, duration_s=duration_s, appearance=appearance)
     bar = _progress_bar(f"{name} -> {out_dir}")
     try:
         write_asl(sequence, out_dir, images=images, depth=depth, duration_s=duration_s,

@@ -17,7 +17,8 @@ whose ``data/`` holds no PNG at all (written with ``--no-images``) keeps its tim
 ``image()`` then names the missing file.
 
 ``depth0/`` is not part of EuRoC: mrsim's ASL writer adds it for synthetic sequences. Each
-PNG is 16-bit, registered to cam0 at the same timestamp, in units of
+PNG is 16-bit, registered to cam0 at the same timestamp (in the *undistorted* pinhole frame of
+cam0's intrinsics when cam0 declares a distortion: features undistort cam0 onto it), in units of
 ``depth_scale_m_per_unit`` from ``depth0/sensor.yaml`` (millimetres, 0.001, by default);
 0 means no depth and reads back as NaN.
 
