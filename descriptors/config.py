@@ -34,6 +34,7 @@ class TrainConfig:
     threads: int = 1
     checkpoint_every: int = 100
     synthetic_world_pairs: int = 0  # multi-view pairs from mrsim's synthetic world (via the CLI)
+    teacher_centre: bool = False  # distill from teacher codes minus their training-set mean, renormalised
     summary: str = ""
     loss_weights: LossWeights = field(default_factory=LossWeights)
     data: PatchDataConfig = field(default_factory=PatchDataConfig)
@@ -120,5 +121,11 @@ def config_fingerprint(cfg: TrainConfig) -> str:
     import hashlib
     import json
 
-    text = json.dumps(dataclasses.asdict(cfg), sort_keys=True, default=str)
+    values = dataclasses.asdict(cfg)
+    # options added after checkpoints existed stay out of the hash at their defaults (resumable)
+    if not values["teacher_centre"]:
+        del values["teacher_centre"]
+    if values["loss_weights"]["bin_soft_sign_eps"] == LossWeights().bin_soft_sign_eps:
+        del values["loss_weights"]["bin_soft_sign_eps"]
+    text = json.dumps(values, sort_keys=True, default=str)
     return hashlib.sha256(text.encode()).hexdigest()[:16]

@@ -76,11 +76,21 @@ def real_distillation_loss(
     return (d_s - lambda_r * d_t)[neg].pow(2).mean()
 
 
-def binary_distillation_loss(student_a, student_p, teacher_a, teacher_p) -> torch.Tensor:
+def soft_sign_eps(descriptors: torch.Tensor, eps: float) -> torch.Tensor:
+    """B = R / (|R| + eps); ``eps <= 0`` means 1 / sqrt(D), the size of a unit descriptor's component."""
+    e = eps if eps > 0 else float(descriptors.shape[1]) ** -0.5
+    return descriptors / (descriptors.abs() + e)
+
+
+def binary_distillation_loss(student_a, student_p, teacher_a, teacher_p, eps: float = SOFT_SIGN_EPS) -> torch.Tensor:
     """L_Bin: mean over negative pairs of (h_s(a_i, p_j) - lambda_b h_t(a_i, p_j))^2, where h is
-    the Hamming-like distance of the soft signs and lambda_b = D_s / D_t."""
+    the Hamming-like distance of the soft signs and lambda_b = D_s / D_t.
+
+    ``eps`` is the student's soft-sign constant: the paper's 1e-5 makes B a hard sign on a unit
+    descriptor (components ~ 1/sqrt(D)) whose gradient lives only on near-zero components
+    (descriptors/README.md, "Why distillation did not help"); ``eps <= 0`` uses 1/sqrt(D)."""
     lambda_b = student_a.shape[1] / teacher_a.shape[1]
-    h_s = soft_hamming(soft_sign(student_a), soft_sign(student_p))
+    h_s = soft_hamming(soft_sign_eps(student_a, eps), soft_sign_eps(student_p, eps))
     h_t = soft_hamming(soft_sign(teacher_a), soft_sign(teacher_p))
     neg = _off_diagonal(h_s.shape[0], h_s.device)
     return (h_s - lambda_b * h_t)[neg].pow(2).mean()
@@ -137,6 +147,7 @@ class LossWeights:
     gamma: float = 0.001  # weight of L_Bin inside L_distillation (L_Bin is in squared bits)
     margin: float = 1.0  # triplet margin
     sos_weight: float = 1.0  # SOSNet: weight of the second-order term
+    bin_soft_sign_eps: float = SOFT_SIGN_EPS  # student soft sign in L_Bin; <= 0: 1/sqrt(D)
 
 
 def training_loss(
@@ -173,7 +184,8 @@ def training_loss(
             if teacher_a is None or teacher_p is None:
                 raise ValueError("the distill loss needs the teacher's descriptors")
             terms["L_Real"] = real_distillation_loss(student_a, student_p, teacher_a, teacher_p)
-            terms["L_Bin"] = binary_distillation_loss(student_a, student_p, teacher_a, teacher_p)
+            terms["L_Bin"] = binary_distillation_loss(
+                student_a, student_p, teacher_a, teacher_p, weights.bin_soft_sign_eps)
             total = total + weights.beta * (terms["L_Real"] + weights.gamma * terms["L_Bin"])
     else:
         raise ValueError(f"unknown loss kind {kind!r}")

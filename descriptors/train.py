@@ -93,6 +93,8 @@ def load_teacher(cfg: TrainConfig, weights_dir: Path = WEIGHTS_DIR):
     from descriptors.weights import load_weights
 
     teacher_file = weights_path(cfg.teacher, weights_dir)
+    if not teacher_file.is_file() and weights_path(cfg.teacher, WEIGHTS_DIR).is_file():
+        teacher_file = weights_path(cfg.teacher, WEIGHTS_DIR)  # a shipped teacher, output elsewhere
     expected = f"a descriptors weights file of a teacher reading {cfg.data.patch_px}x{cfg.data.patch_px} patches " \
                f"from a {cfg.data.support_px:g} px support"
     if not teacher_file.is_file():
@@ -134,6 +136,16 @@ def _teacher_codes(teacher, teacher_file: Path, pairs: PatchPairs, cache_dir: Pa
     np.savez(tmp, key=key, a=codes[0], p=codes[1])
     tmp.replace(path)
     return torch.from_numpy(codes[0]), torch.from_numpy(codes[1])
+
+
+def centred_codes(a, p):
+    """Teacher codes minus their mean over all training patches, L2-normalised again. A teacher
+    whose codes fill a narrow cone (HardTFeat: the mean code has norm 0.85, some bits never
+    change) then has unit-norm distances and balanced bits, like the student's zero-mean outputs."""
+    import torch
+
+    mean = torch.cat([a, p]).mean(dim=0, keepdim=True)
+    return tuple(torch.nn.functional.normalize(x - mean, dim=1) for x in (a, p))
 
 
 def train(
@@ -178,6 +190,8 @@ def train(
         teacher, teacher_info, teacher_file = load_teacher(cfg, weights_dir)
         teacher_name = teacher_info.name
         teacher_codes = _teacher_codes(teacher, teacher_file, pairs, data_dir, data_key, cfg.threads, log)
+        if cfg.teacher_centre:
+            teacher_codes = centred_codes(*teacher_codes)
 
     net = build_net(cfg.arch, cfg.descriptor_dims)
     optimiser = torch.optim.Adam(net.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)

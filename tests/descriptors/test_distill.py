@@ -145,3 +145,39 @@ def test_snapshot_exports_the_last_checkpoint(tmp_path, capsys):
 
     _, info = load_weights(out / "student64-nodistill.pt")
     assert info.meta["steps"] == 3 and "Snapshot at step 3 of 3" in (out / "student64-nodistill.md").read_text()
+
+
+def test_smooth_soft_sign_and_its_default():
+    from descriptors.losses import SOFT_SIGN_EPS, LossWeights, binary_distillation_loss, soft_sign_eps
+
+    x = torch.tensor([[0.125, -0.125, 0.0, 0.25]])
+    np.testing.assert_allclose(soft_sign_eps(x, 0.0).numpy(), [[0.2, -0.2, 0.0, 1 / 3]], rtol=1e-5)  # eps = 1/2
+    assert LossWeights().bin_soft_sign_eps == SOFT_SIGN_EPS  # the paper's constant stays the default
+    g = torch.Generator().manual_seed(0)
+    s = torch.nn.functional.normalize(torch.randn(16, 64, generator=g), dim=1).requires_grad_()
+    t = torch.nn.functional.normalize(torch.randn(16, 128, generator=g), dim=1)
+    grads = []
+    for eps in (SOFT_SIGN_EPS, 0.0):
+        (grad,) = torch.autograd.grad(binary_distillation_loss(s, s.detach().clone(), t, t, eps), s)
+        grads.append(grad.abs())
+    # the paper's eps concentrates the gradient on a few near-zero components; the smooth one does not
+    assert grads[0].max() / grads[0].median() > 20 * grads[1].max() / grads[1].median()
+
+
+def test_centred_codes_are_unit_norm_and_zero_mean_before_normalising():
+    from descriptors.train import centred_codes
+
+    g = torch.Generator().manual_seed(1)
+    cone = torch.nn.functional.normalize(torch.randn(50, 8, generator=g) * 0.2 + 1.0, dim=1)
+    a, p = centred_codes(cone[:25], cone[25:])
+    np.testing.assert_allclose(torch.linalg.norm(a, dim=1).numpy(), 1.0, atol=1e-6)
+    assert (torch.cat([a, p]) > 0).float().mean(0).min() > 0.1  # no bit stuck at one value
+
+
+def test_new_options_leave_old_fingerprints_alone():
+    from descriptors.config import CONFIG_DIR, config_fingerprint, load_train_config
+
+    # the fingerprints of checkpoints written before teacher_centre / bin_soft_sign_eps existed
+    assert config_fingerprint(load_train_config(CONFIG_DIR / "student64.yaml")) == "94fdc790c145d25d"
+    cfg = load_train_config(CONFIG_DIR / "ablation" / "student64-distill-fixed-hardtfeat128.yaml")
+    assert cfg.teacher_centre and cfg.loss_weights.bin_soft_sign_eps == 0.0
