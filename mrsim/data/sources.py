@@ -38,8 +38,8 @@ def synthetic_sequence(name: str, *, seed: int = 0, duration_s: float | None = N
             f"unknown synthetic sequence '{name}'{did_you_mean(name, known)} "
             f"(known: {allowed_list(known)})"
         )
-    if appearance is None:
-        appearance = synth.DEFAULT_APPEARANCE
+    if appearance is None:  # the sequence's own default (``euroc``)
+        return synth.make_sequence(name, seed=seed, duration_s=duration_s)
     look = synth.get_appearance(appearance)
     return synth.make_sequence(name, seed=seed, duration_s=duration_s, appearance=look)
 
