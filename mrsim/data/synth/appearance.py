@@ -46,7 +46,7 @@ class Appearance:
     dark_sequences: tuple[str, ...] = ("MH_04", "MH_05")  # recorded with the hall darker
     dark_level: float = 0.45
     # camera: auto-exposure aims the mean grey at target_grey_dn within these limits
-    target_grey_dn: float = 135.0
+    target_grey_dn: float = 145.0
     exposure_min_s: float = 0.0002
     exposure_max_s: float = 0.010
     gain_max: float = 4.0
@@ -54,11 +54,11 @@ class Appearance:
     vignette_at_corner: float = 0.72  # relative brightness in the image corners
     motion_blur: bool = True
     distortion: bool = True
-    optics_blur_px: float = 0.3  # lens + sensor point-spread function (Gaussian sigma)
-    read_noise_dn: float = 1.0  # at gain 1; multiplies with the gain
-    shot_noise_dn2_per_dn: float = 0.012  # photon noise variance per grey level, at gain 1
+    optics_blur_px: float = 0.1  # lens + sensor point-spread function (Gaussian sigma)
+    read_noise_dn: float = 0.8  # at gain 1; multiplies with the gain
+    shot_noise_dn2_per_dn: float = 0.0065  # photon noise variance per grey level, at gain 1
     cam1_gain: float = 0.97  # the right camera is a little darker
-    mip_bias: float = -0.5  # texture level choice: < 0 sharper (and aliasing, as a real sensor)
+    mip_bias: float = -1.0  # texture level choice: < 0 sharper (and aliasing, as a real sensor)
 
     @property
     def legacy(self) -> bool:

@@ -24,7 +24,7 @@ import numpy as np
 
 from mrsim.data.synth.textures import blend_sample, cv2_line, draw_text, pyramid_noise
 
-MATERIALS_VERSION = 1  # bump when a recipe changes, so cached textures are not reused
+MATERIALS_VERSION = 2  # bump when a recipe changes, so cached textures are not reused
 WORLD_IMAGE_FILES = ("motorcycle_left.png", "motorcycle_right.png")
 MODELS_PER_KIND = {"machine": 5, "cabinet": 3, "shelf": 2, "pillar": 1, "platform": 1}
 MODEL_SKIN_M = (5.0, 8.0)  # largest face a model skin covers: width, height (metres)
@@ -47,7 +47,7 @@ def world_photos() -> tuple[np.ndarray, ...]:
     return tuple(out)
 
 
-GRAIN = 0.04  # surface grain (albedo units per octave below ~10 cm), from real-frame statistics
+GRAIN = 0.05  # surface grain (albedo units per octave below ~10 cm), from real-frame statistics
 
 
 def _streaks(shape_hw, rng, amp: float, stretch: int = 12) -> np.ndarray:
@@ -97,16 +97,8 @@ def _soft_blobs(img, rng, count, radius_px_range, depth_range) -> None:
 def _floor(img, rng, px_per_m) -> None:
     h, w = img.shape
     area = h * w / px_per_m**2
-    img += _mottle((h, w), rng, 0.025, 0.012)
+    img += _mottle((h, w), rng, 0.025, 0.007)
     _soft_blobs(img, rng, int(area * 0.3), (0.2 * px_per_m, 0.9 * px_per_m), (-0.2, 0.06))
-    for _ in range(int(rng.poisson(area * 0.08))):  # hairline cracks
-        x, y = rng.uniform(0, w), rng.uniform(0, h)
-        pts = [(x, y)]
-        for _ in range(int(rng.integers(3, 8))):
-            x, y = x + rng.normal(0, 0.15 * px_per_m), y + rng.normal(0, 0.15 * px_per_m)
-            pts.append((x, y))
-        for a, b in zip(pts, pts[1:]):
-            cv2_line(img, a, b, float(np.mean(img)) - 0.12, 1)
     joint = float(np.mean(img)) - 0.1  # expansion joints at the tile edges, faint
     cv2_line(img, (0, 1), (w, 1), joint, 0.01 * px_per_m)
     cv2_line(img, (1, 0), (1, h), joint, 0.01 * px_per_m)
@@ -263,8 +255,8 @@ def _platform(img, rng, px_per_m) -> None:
 
 _RECIPES = {
     "floor": (_floor, (0.38, 0.5)), "wall": (_wall, (0.5, 0.68)),
-    "ceiling": (_ceiling, (0.18, 0.28)), "machine": (_machine, (0.15, 0.45)),
-    "cabinet": (_cabinet, (0.6, 0.8)), "shelf": (_shelf, (0.3, 0.45)),
+    "ceiling": (_ceiling, (0.18, 0.28)), "machine": (_machine, (0.1, 0.4)),
+    "cabinet": (_cabinet, (0.65, 0.85)), "shelf": (_shelf, (0.3, 0.45)),
     "pillar": (_pillar, (0.45, 0.6)), "platform": (_platform, (0.3, 0.5)),
 }
 MATERIAL_KINDS = tuple(_RECIPES)
