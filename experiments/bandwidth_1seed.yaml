@@ -6,6 +6,8 @@
 name: bandwidth_1seed
 description: descriptor x uplink capacity x keyframe rate on mh123, seed 1
 base: ../scenarios/mh123.yaml
+set:
+  world.appearance: easy  # the world the committed results were made in (before the calibrated world)
 axes:
   descriptor: [brief256, orb256, sift128, student64]
   link: [64kbps, 128kbps, 256kbps, 512kbps, 1Mbps, 2Mbps, 4Mbps, unlimited]

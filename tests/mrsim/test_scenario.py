@@ -67,3 +67,33 @@ def test_bad_yaml_names_file_and_line(tmp_path):
 def test_missing_file():
     with pytest.raises(ConfigError, match="scenario file not found"):
         load_scenario("/nonexistent/x.yaml")
+
+
+def test_world_appearance_field_alias_and_errors():
+    assert scenario_from_dict(BASE).world.appearance == "euroc"
+    assert scenario_from_dict(BASE, {"appearance": "hard"}).world.appearance == "hard"
+    assert scenario_from_dict(BASE, {"world.appearance": "easy"}).world.appearance == "easy"
+    with pytest.raises(ConfigError, match=r"world.appearance: unknown appearance 'eazy' "
+                                          r"\(did you mean 'easy'\?\); allowed: easy, euroc, hard"):
+        scenario_from_dict(BASE, {"world.appearance": "eazy"})
+
+
+def test_run_ids_change_only_where_the_world_changed():
+    """The easy world is the one every run before the field was made in: its runs keep their
+    ids. Real folders do not depend on the appearance at all."""
+    import hashlib
+    import json
+
+    from mrsim.config.schema import to_dict
+
+    easy = scenario_from_dict(BASE, {"world.appearance": "easy"})
+    legacy = to_dict(easy, for_hash=True)
+    legacy.pop("world")  # what the hash was made of before world.appearance existed
+    blob = json.dumps(legacy, sort_keys=True, separators=(",", ":"))
+    assert easy.config_hash() == hashlib.sha256(blob.encode()).hexdigest()[:16]
+    hashes = {scenario_from_dict(BASE, {"world.appearance": a}).config_hash()
+              for a in ("easy", "euroc", "hard")}
+    assert len(hashes) == 3
+    real = {"name": "t", "robots": [{"name": "a", "source": "/data/MH_01_easy"}]}
+    assert (scenario_from_dict(real, {"world.appearance": "hard"}).config_hash()
+            == scenario_from_dict(real, {"world.appearance": "easy"}).config_hash())
