@@ -1,13 +1,20 @@
-"""Sweep speed: what the machinery adds per run, and a 100-run sweep of tiny.yaml.
+"""Sweep speed: what the machinery adds per run, a 100-run sweep of tiny.yaml, and Dask.
 
     python benchmarks/bench_sweep.py                 # machinery overhead only (no simulation)
     python benchmarks/bench_sweep.py --real          # + 100 real runs of scenarios/tiny.yaml
     python benchmarks/bench_sweep.py --real --runs 20 --workers 2
+    python benchmarks/bench_sweep.py --scheduler     # runs per minute on Dask, 1 and 2 workers
+    python benchmarks/bench_sweep.py --scheduler tcp://HEAD:8786   # on a running cluster
 
 Targets (issue 6): a 100-run sweep of tiny.yaml in <= 5 minutes on the 2-core machine; the sweep
 machinery adds <= 1 s per run. The overhead figure runs the full machinery (planning, process
 pool, stage folders, atomic commits, results.csv rewrites) around a runner that only writes a
 summary, so everything it measures is machinery.
+
+``--scheduler`` (issue 16) starts its own ``dask scheduler`` and ``dask worker --nworkers N
+--nthreads 1`` (N = 1, then 2) on this machine, or uses the given address as it is, and prints
+real tiny.yaml runs per minute (``--runs``, default 10, with warm caches: one run per cache group
+is made first, untimed) and the Dask machinery's overhead per run (null runner).
 """
 
 from __future__ import annotations
@@ -64,18 +71,79 @@ def bench(runs: int, workers: int, runner, label: str) -> None:
           f"re-running the finished sweep: {resume_s:.2f} s")
 
 
+def dask_throughput(address: str, runs: int, label: str) -> None:
+    """Runs per minute on the scheduler at ``address``: null runner, then real tiny.yaml runs
+    (caches warmed first by one run of each cache group, untimed)."""
+    from distributed import Client
+
+    from mrsim.experiments.executor import run_sweep
+    from mrsim.experiments.sweep import load_sweep, plan_sweep
+
+    with Client(address, set_as_default=False, timeout="10s") as client:
+        n_workers = len(client.nthreads())
+    with tempfile.TemporaryDirectory(prefix="bench-dask-") as tmp:
+        sweep = Path(tmp) / "sweep.yaml"
+        sweep.write_text(grid_yaml(ROOT / "scenarios" / "tiny.yaml", runs))
+        plan = plan_sweep(load_sweep(sweep))
+        t0 = time.perf_counter()
+        report = run_sweep(plan, Path(tmp) / "null", scheduler=address, runner=null_runner,
+                           progress=io.StringIO())
+        null_s = time.perf_counter() - t0
+        warm = Path(tmp) / "warm.yaml"
+        warm.write_text(f"name: warm\nbase: {ROOT / 'scenarios' / 'tiny.yaml'}\n"
+                        "axes:\n  descriptor: [brief256, orb256]\n")
+        run_sweep(plan_sweep(load_sweep(warm)), Path(tmp) / "warm", scheduler=address,
+                  progress=io.StringIO())
+        t0 = time.perf_counter()
+        real = run_sweep(plan, Path(tmp) / "real", scheduler=address, progress=io.StringIO())
+        real_s = time.perf_counter() - t0
+    load = os.getloadavg()[0]
+    print(f"{label}: {n_workers} worker(s): tiny.yaml {real.total} runs in {real_s:.1f} s = "
+          f"{real.total / real_s * 60:.1f} runs/min ({len(real.failed)} failed); null runner "
+          f"{report.total} runs in {null_s:.1f} s ({null_s / report.total * 1000:.0f} ms per run"
+          f" of Dask machinery); load average {load:.1f} on {os.cpu_count()} cores")
+    for run_id, error in (real.failed + report.failed)[:3]:
+        print(f"  failed {run_id}: {error}")
+
+
+def dask_deployments(runs: int) -> None:
+    """`dask scheduler` + `dask worker --nworkers N --nthreads 1` here, for N = 1 and 2."""
+    from mrsim.experiments.deploy import LocalDeployment
+
+    for n in (1, 2):
+        with tempfile.TemporaryDirectory(prefix="bench-dask-deploy-") as tmp:
+            with LocalDeployment(tmp) as dep:
+                address = dep.start_scheduler(idle_timeout_s=900)
+                dep.start_workers(n, 1)
+                dask_throughput(address, runs, f"dask on this machine ({address})")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--runs", type=int, default=100)
+    parser.add_argument("--runs", type=int, default=None,
+                        help="runs per sweep (default 100; 10 with --scheduler)")
     parser.add_argument("--workers", type=int, default=os.cpu_count() or 1)
     parser.add_argument("--real", action="store_true", help="also run the real simulations")
+    parser.add_argument("--scheduler", nargs="?", const="here", default=None, metavar="ADDRESS",
+                        help="Dask throughput: on a deployment started here (no ADDRESS) or on "
+                             "the scheduler at ADDRESS")
     args = parser.parse_args()
-    bench(args.runs, 1, null_runner, "machinery overhead (null runner)")
-    bench(args.runs, args.workers, null_runner, "machinery overhead (null runner)")
+    if args.scheduler is not None:
+        runs = args.runs or 10
+        if args.scheduler == "here":
+            dask_deployments(runs)
+        else:
+            from mrsim.experiments.dask_backend import check_scheduler_address
+
+            dask_throughput(check_scheduler_address(args.scheduler), runs, args.scheduler)
+        return
+    runs = args.runs or 100
+    bench(runs, 1, null_runner, "machinery overhead (null runner)")
+    bench(runs, args.workers, null_runner, "machinery overhead (null runner)")
     if args.real:
         from mrsim.experiments.executor import scenario_runner
 
-        bench(args.runs, args.workers, scenario_runner, "tiny.yaml, real runs")
+        bench(runs, args.workers, scenario_runner, "tiny.yaml, real runs")
 
 
 if __name__ == "__main__":

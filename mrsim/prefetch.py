@@ -3,6 +3,11 @@
 Keyframes are known in advance (the policies only read the odometry), so the expensive part of a
 cold run (rendering + describing) is spread over worker processes; the simulation then reads the
 cache. Workers open their own copy of each sequence from its source spec.
+
+Where this process is itself one of many — a daemonic process (a Dask nanny's worker, a
+multiprocessing pool worker, which may not have children) or any Dask worker (Dask's own
+parallelism is the only level) — the features are extracted here, one after the other. Every
+path computes each frame's features by the same function, so the results are identical.
 """
 
 from __future__ import annotations
@@ -11,6 +16,28 @@ import os
 import sys
 
 import numpy as np
+
+MIN_POOL_KEYFRAMES = 40  # fewer cold keyframes are extracted in this process (a pool costs more)
+
+
+def nested_processes_allowed() -> bool:
+    """Whether this process may start a pool of its own (see the module docstring)."""
+    import multiprocessing
+
+    return not multiprocessing.current_process().daemon and not in_dask_worker()
+
+
+def in_dask_worker() -> bool:
+    """Running inside a Dask worker (a task, in any of its threads)."""
+    if "distributed" not in sys.modules:  # never imported: not a worker
+        return False
+    from distributed import get_worker
+
+    try:
+        get_worker()
+    except ValueError:
+        return False
+    return True
 
 
 def _pending(prepared) -> list[tuple[object, list[int]]]:
@@ -29,11 +56,11 @@ def _pending(prepared) -> list[tuple[object, list[int]]]:
 
 
 def _worker(args) -> int:
-    source, gt, base_dir, data_seed, descriptor, feature_spec, indices = args
+    source, gt, base_dir, data_seed, appearance, descriptor, feature_spec, indices = args
     from mrsim.data.sources import open_source
     from mrsim.robot.features import FeatureStore
 
-    kwargs = {"base_dir": base_dir, "seed": data_seed}
+    kwargs = {"base_dir": base_dir, "seed": data_seed, "appearance": appearance}
     if gt:
         kwargs["ground_truth"] = gt
     store = FeatureStore(open_source(source, **kwargs), descriptor, feature_spec)
@@ -52,15 +79,20 @@ def _progress(total: int, quiet: bool):
 
 
 def prefetch_features(prepared, sc, *, workers: int | None = None, quiet: bool = True) -> int:
-    """Extract every uncached keyframe's features; returns how many were extracted."""
+    """Extract every uncached keyframe's features; returns how many were extracted.
+
+    ``workers`` processes (default ``$MRSIM_WORKERS``, else up to 4 cores) share a cold cache's
+    work; in a daemonic process or a Dask worker there is one, this process."""
     jobs = _pending(prepared)
     total = sum(len(t) for _, t in jobs)
     if total == 0:
         return 0
-    if workers is None:
+    if not nested_processes_allowed():
+        workers = 1
+    elif workers is None:
         workers = int(os.environ.get("MRSIM_WORKERS", 0)) or min(os.cpu_count() or 1, 4)
     bar = _progress(total, quiet)
-    if workers <= 1 or total < 40:
+    if workers <= 1 or total < MIN_POOL_KEYFRAMES:
         for p, todo in jobs:
             for i in todo:
                 p.features.get(i)
@@ -75,7 +107,8 @@ def prefetch_features(prepared, sc, *, workers: int | None = None, quiet: bool =
             chunks = np.array_split(np.array(todo), max(1, min(len(todo) // 20, workers * 8)))
             for c in chunks:
                 tasks.append((p.spec.source, p.spec.ground_truth, sc.base_dir, sc.data_seed,
-                              sc.descriptor, sc.features, [int(x) for x in c]))
+                              sc.world.appearance, sc.descriptor, sc.features,
+                              [int(x) for x in c]))
         with ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn")) as pool:
             for fut in as_completed([pool.submit(_worker, t) for t in tasks]):
                 n = fut.result()

@@ -19,7 +19,9 @@ def add_parser(subparsers) -> None:
     parser.add_argument("--workers", type=int, default=None, metavar="N",
                         help="local worker processes (default: the number of cores)")
     parser.add_argument("--scheduler", default=None, metavar="ADDRESS",
-                        help="run on a Dask distributed cluster, e.g. tcp://10.0.0.5:8786")
+                        help="run on a Dask distributed cluster, e.g. tcp://10.0.0.5:8786 "
+                             "(schemes: tcp, tls, ucx, ws, wss, inproc); every worker needs "
+                             "the same mrsim code, data and weights (experiments/README.md)")
     parser.add_argument("--force", action="store_true",
                         help="use DIR even if it holds a different sweep (its finished runs "
                              "that this sweep also has are reused)")
@@ -34,6 +36,10 @@ def _sweep(args: argparse.Namespace) -> int:
 
     if args.workers is not None and args.workers < 1:
         raise ConfigError(f"--workers: {args.workers} must be at least 1")
+    if args.scheduler is not None:
+        from mrsim.experiments.dask_backend import check_scheduler_address
+
+        check_scheduler_address(args.scheduler)
     plan = plan_sweep(load_sweep(args.sweep))
     if plan.duplicates:
         print(f"sweep: {plan.duplicates} points resolve to a configuration already in the sweep; "

@@ -6,8 +6,13 @@ the :class:`~mrsim.experiments.store.RunStore` as it arrives and keeps ``results
 - :class:`LocalBackend`: ``N`` worker processes (default: the number of cores). A run that kills
   its worker (a segfault, the OOM killer) is found by re-running the runs that were in flight
   one at a time; only the one that kills its worker alone is recorded as failed.
-- :class:`DaskBackend`: an existing ``distributed`` scheduler. Workers run in a temporary folder
-  of their own and send the run's files back, so no shared file system is needed.
+- :class:`~mrsim.experiments.dask_backend.DaskBackend`: an existing ``distributed`` scheduler.
+  Workers run in a temporary folder of their own and send the run's files back, so no shared
+  file system is needed; a lost scheduler connection resubmits the runs in flight.
+
+Every task carries the client's project version (:mod:`mrsim.experiments.version`) and the
+digests of its descriptor's vocabulary and weights; a worker whose own differ fails the run
+with one line naming both.
 
 The first run of each cache group (same descriptor, data and feature settings) runs before the
 other runs of its group, so that the frames and features it caches are computed once and then
@@ -25,11 +30,10 @@ import platform
 import shutil
 import sys
 import tarfile
-import tempfile
 import time
 import traceback
 from collections.abc import Callable, Iterable, Iterator
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, TextIO
 
@@ -78,6 +82,7 @@ class RunTask:
     label: str
     scenario: Any
     assets: dict | None = None  # recorded in run.json; see scenario_assets
+    project: str | None = None  # the client's project_version(); a worker's must be the same
 
 
 @dataclass(frozen=True)
@@ -95,13 +100,20 @@ class RunOutcome:
 
 def execute(task: RunTask, runner: Runner, stage: Path) -> RunOutcome:
     """Run one task into ``stage``; a failing run is reported, never raised."""
+    from mrsim.experiments.version import project_version
+
     t0 = time.perf_counter()
     record = {
         "run": task.run_id, "point": dict(task.point), "label": task.label,
         "scenario": task.scenario.to_dict(), "host": platform.node(), "pid": os.getpid(),
-        "assets": task.assets,
+        "assets": task.assets, "project": project_version(),
     }
     try:
+        if task.project is not None and task.project != record["project"]:
+            raise MrsimError(
+                f"this worker ({platform.node()}) runs mrsim {record['project']}, the sweep "
+                f"was started with mrsim {task.project}; install the same code on every worker"
+            )
         if runner is scenario_runner and task.assets is not None:
             _check_assets(task)
         summary = runner(task.scenario, stage)
@@ -130,17 +142,6 @@ def _check_assets(task: RunTask) -> None:
         )
 
 
-def execute_remote(task: RunTask, runner: Runner) -> RunOutcome:
-    """Run one task in a private temporary folder and return its files as a tar archive."""
-    with tempfile.TemporaryDirectory(prefix=f"mrsim-{task.run_id}-") as d:
-        outcome = execute(task, runner, Path(d))
-        buf = io.BytesIO()
-        with tarfile.open(fileobj=buf, mode="w") as tar:
-            for p in sorted(Path(d).rglob("*")):
-                tar.add(p, arcname=str(p.relative_to(d)), recursive=False)
-    return replace(outcome, stage=None, archive=buf.getvalue())
-
-
 def _worker_init(single_threaded: bool) -> None:
     """Local worker set-up: die with the sweep, and leave the other cores to the other workers."""
     if single_threaded:
@@ -163,6 +164,11 @@ def _worker_init(single_threaded: bool) -> None:
 
 class WorkerDied(Exception):
     """The process running a task disappeared (the task may or may not be the cause)."""
+
+
+class Lost(Exception):
+    """The backend lost a task without running it to an end (a lost scheduler connection):
+    submit it again."""
 
 
 class LocalBackend:
@@ -225,45 +231,6 @@ class LocalBackend:
             self._pool = None
 
 
-class DaskBackend:
-    def __init__(self, runner: Runner, address: str, connect_timeout_s: float = 5.0):
-        from distributed import Client
-
-        self.runner = runner
-        try:
-            self.client = Client(address, timeout=f"{connect_timeout_s}s", set_as_default=False)
-        except (OSError, TimeoutError, ValueError) as exc:
-            why = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-            raise MrsimError(
-                f"--scheduler {address}: cannot reach a Dask scheduler within "
-                f"{connect_timeout_s:g} s ({why})"
-            ) from None
-
-    def capacity(self) -> int:
-        return max(1, sum(self.client.nthreads().values()))
-
-    def submit(self, task: RunTask):
-        return self.client.submit(
-            execute_remote, task, self.runner, key=f"mrsim-run-{task.run_id}", pure=False
-        )
-
-    def wait(self, futures: list) -> list:
-        from distributed import wait
-
-        with self.client.as_current():
-            return list(wait(futures, return_when="FIRST_COMPLETED").done)
-
-    def outcome(self, future, task: RunTask) -> RunOutcome:
-        try:
-            return future.result()
-        except Exception as exc:  # noqa: BLE001 - e.g. KilledWorker: the run failed
-            line = f"{type(exc).__name__}: {exc}".splitlines()[0]
-            return RunOutcome(task.run_id, False, 0.0, error=line)
-
-    def close(self, wait: bool = True) -> None:
-        self.client.close()
-
-
 def drive(backend, tasks: Iterable[RunTask], group_of: Callable[[RunTask], Any]) -> Iterator[
     tuple[RunTask, RunOutcome]
 ]:
@@ -304,6 +271,10 @@ def drive(backend, tasks: Iterable[RunTask], group_of: Callable[[RunTask], Any])
                 outcome = backend.outcome(future, task)
             except WorkerDied:
                 lost.append((task, alone))
+                continue
+            except Lost:
+                pending.appendleft(task)
+                warming.discard(group_of(task))  # it warms its group again when resubmitted
                 continue
             warm.add(group_of(task))
             yield task, outcome
@@ -357,18 +328,26 @@ def run_sweep(
     plan: SweepPlan, out_dir: str | os.PathLike, *, workers: int | None = None,
     scheduler: str | None = None, force: bool = False, runner: Runner | None = None,
     assets: Assets | None = None, progress: TextIO | None = None, results_every_s: float = 2.0,
+    scheduler_wait_s: float = 60.0,
 ) -> SweepReport:
     """Run every unfinished run of ``plan`` into ``out_dir``; see the module docstring.
 
     ``runner`` defaults to :func:`scenario_runner`, ``assets`` to :func:`scenario_assets` (a
     finished run whose recorded assets differ is stale and runs again), ``progress`` to
-    ``sys.stderr``.
+    ``sys.stderr``. With ``scheduler``, a lost connection or a scheduler without workers is
+    waited for ``scheduler_wait_s``, then the sweep stops with a :class:`MrsimError`.
     """
     runner = runner or scenario_runner
     assets_of = assets_by_descriptor(assets or scenario_assets)
     from mrsim.experiments.progress import Progress
+    from mrsim.experiments.version import project_version
 
+    if scheduler:
+        from mrsim.experiments.dask_backend import check_scheduler_address
+
+        check_scheduler_address(scheduler)  # before anything is written
     t0 = time.perf_counter()
+    project = project_version()
     store = RunStore(out_dir)
     store.root.mkdir(parents=True, exist_ok=True)
     with store.locked():
@@ -388,7 +367,7 @@ def run_sweep(
             else:
                 stale += store.is_finished(run.run_id)
                 todo.append(RunTask(run.run_id, run.point.values, run.label, run.scenario,
-                                    run_assets))
+                                    run_assets, project))
         order = [r.run_id for r in plan.runs]
 
         def write_results() -> tuple[Path, ...]:
@@ -396,15 +375,16 @@ def run_sweep(
 
         results = write_results()
         failed: list[tuple[str, str]] = []
+        backend = _backend(runner, store, workers, scheduler, scheduler_wait_s) if todo else None
         bar = Progress(len(plan.runs), done=len(rows), stale=stale, stream=progress or sys.stderr)
-        if todo:
-            backend = (DaskBackend(runner, scheduler) if scheduler
-                       else LocalBackend(runner, store, workers or os.cpu_count() or 1))
+        if backend is not None:
             last_write = time.monotonic()
             completed = False
+            ended = 0
             try:
                 for task, outcome in drive(backend, todo, cache_group):
                     _commit(store, outcome)
+                    ended += 1
                     if outcome.ok:
                         rows[task.run_id] = result_row(store.read(task.run_id))
                     else:
@@ -413,15 +393,29 @@ def run_sweep(
                     if time.monotonic() - last_write >= results_every_s:
                         results, last_write = write_results(), time.monotonic()
                 completed = True
+            except MrsimError as exc:  # e.g. the scheduler is gone for good
+                raise MrsimError(
+                    f"{exc}; {ended - len(failed)} runs finished now and are kept, "
+                    f"{len(todo) - ended} did not run: run the same command again to finish them"
+                ) from None
             finally:
                 backend.close(wait=completed)
                 bar.close()
-            results = write_results()
+                results = write_results()
     return SweepReport(
         total=len(plan.runs), skipped=len(plan.runs) - len(todo),
         finished=len(todo) - len(failed), failed=tuple(failed), results=results,
         wall_s=time.perf_counter() - t0, stale=stale,
     )
+
+
+def _backend(runner: Runner, store: RunStore, workers: int | None, scheduler: str | None,
+             wait_s: float):
+    if scheduler:
+        from mrsim.experiments.dask_backend import DaskBackend
+
+        return DaskBackend(runner, scheduler, wait_s=wait_s)
+    return LocalBackend(runner, store, workers or os.cpu_count() or 1)
 
 
 def _commit(store: RunStore, outcome: RunOutcome) -> None:

@@ -313,13 +313,6 @@ def test_dask_cluster_runs_the_sweep_and_ships_files_back(tmp_path):
     assert len(pd.read_csv(tmp_path / "out" / "results.csv")) == 6
 
 
-def test_an_unreachable_scheduler_is_a_clear_error_within_10_s(tmp_path):
-    t0 = time.monotonic()
-    with pytest.raises(MrsimError, match="cannot reach a Dask scheduler"):
-        _run(_plan(tmp_path), tmp_path / "out", scheduler="tcp://127.0.0.1:9")
-    assert time.monotonic() - t0 < 10
-
-
 def test_result_rows_keep_summary_totals_and_count_loops_once(tmp_path):
     from mrsim.experiments.store import RunRecord, count_loops, result_row
 

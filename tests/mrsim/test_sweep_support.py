@@ -4,7 +4,9 @@ A tiny scenario, sweep files and a fake runner.
 The fake runner stands in for :func:`mrsim.runner.run_scenario`: it writes the files of a run
 and returns a summary with the contract's keys, with values that depend on the configuration
 (so that tables and plots have something to show). Special seeds make it misbehave:
-13 raises, 66 kills its own process; ``FAKE_RUN_SLEEP_S`` slows every run down.
+13 raises, 66 kills its own process; ``FAKE_RUN_SLEEP_S`` slows every run down (after it
+has written a first file) and ``FAKE_RUN_MARK_DIR`` gets an empty file ``<run id>-<pid>`` as
+each run starts.
 """
 
 from __future__ import annotations
@@ -71,6 +73,10 @@ def fake_runner(scenario, out_dir: Path) -> dict:
         raise RuntimeError("fake failure for seed 13")
     if seed == 66:
         os.kill(os.getpid(), signal.SIGKILL)
+    (out_dir / "messages.csv").write_text("robot,kind,id,size_bytes,t_sent_s,t_delivered_s\n")
+    if os.environ.get("FAKE_RUN_MARK_DIR"):  # "run <hash> started in process <pid>"
+        mark = Path(os.environ["FAKE_RUN_MARK_DIR"]) / f"{scenario.config_hash()}-{os.getpid()}"
+        mark.write_text("")
     time.sleep(float(os.environ.get("FAKE_RUN_SLEEP_S", "0")))
     spec = scenario.network.uplink
     rate_bps = RATES_BPS.get(spec.split(",")[0], 1e6)
@@ -102,7 +108,6 @@ def fake_runner(scenario, out_dir: Path) -> dict:
         "ate_rmse_m_joint_online": 0.09 + 0.16 * (1 - ratio) + noise,
         "keyframe_rate_hz": rate_hz, "descriptor_bits": bits, "robots": robots,
     }
-    (out_dir / "messages.csv").write_text("robot,kind,id,size_bytes,t_sent_s,t_delivered_s\n")
     (out_dir / "summary.json").write_text(json.dumps(summary))
     return summary
 
