@@ -7,7 +7,7 @@ arch: student
 descriptor_dims: 64
 loss: basic
 binary: true
-steps: 1500
+steps: 800  # common budget: 1,500 steps took ~37 min per run at load 12-14 (measured); see README
 batch_size: 128
 lr: 0.01
 lr_schedule: linear
