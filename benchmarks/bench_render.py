@@ -1,9 +1,11 @@
 """Speed of the synthetic machine hall: rendering, frame cache, ORB keypoints, flight statistics.
 
-    python benchmarks/bench_render.py [--sequence MH_01] [--frames 300] [--threads N] [--all-frames]
+    python benchmarks/bench_render.py [--sequence MH_01] [--appearance euroc] [--frames 300]
+                                      [--threads N] [--all-frames]
 
 Renders cam0 + depth (the simulator's keyframe path: rasterise, photometric effects, depth in
-metres) at frames spread along the flight and prints frames per second, wall and CPU. The
+metres; for ``euroc``/``hard`` also light, auto-exposure, motion blur, lens and sensor) at frames
+spread along the flight and prints frames per second, wall and CPU. The
 target is >= 40 frames/s on a 2-core machine. ``--all-frames`` renders every frame of the
 sequence from both cameras (what writing a full ASL folder does) and reports peak memory.
 The frame cache is bypassed for the render figures and measured on its own.
@@ -31,6 +33,7 @@ def _timed(fn, items):
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--sequence", default="MH_01")
+    ap.add_argument("--appearance", default="euroc", help="easy, euroc (default) or hard")
     ap.add_argument("--frames", type=int, default=300, help="frames to render per measurement")
     ap.add_argument("--threads", type=int, default=None, help="cv2.setNumThreads (default: cv2's)")
     ap.add_argument("--all-frames", action="store_true", help="render every frame, both cameras")
@@ -42,7 +45,7 @@ def main() -> None:
 
     if a.threads is not None:
         cv2.setNumThreads(a.threads)
-    from mrsim.data.synth import KNOWN_SEQUENCES, make_sequence
+    from mrsim.data.synth import KNOWN_SEQUENCES, get_appearance, make_sequence
     from mrsim.data.synth.cache import FrameCache
     from mrsim.data.synth.trajectories import PLANS, SmoothFlight
     from mrsim.data.synth.world import build_world
@@ -50,12 +53,13 @@ def main() -> None:
     print(
         f"cores {os.cpu_count()}, cv2 threads {cv2.getNumThreads()}, load {os.getloadavg()[0]:.1f}"
     )
+    recipe = get_appearance(a.appearance, "--appearance").textures
     t0 = time.perf_counter()
-    world = build_world()
+    world = build_world(recipe=recipe)
     t_cold = time.perf_counter() - t0
     build_world.cache_clear()
     t0 = time.perf_counter()
-    world = build_world()
+    world = build_world(recipe=recipe)
     t_warm = time.perf_counter() - t0
     print(
         f"world: {len(world.faces)} faces, {len(world.boxes)} boxes, textures "
@@ -64,7 +68,7 @@ def main() -> None:
     )
 
     t0 = time.perf_counter()
-    seq = make_sequence(a.sequence, seed=0)
+    seq = make_sequence(a.sequence, seed=0, appearance=a.appearance)
     print(
         f"make_sequence({a.sequence!r}): {time.perf_counter() - t0:.2f} s, "
         f"{len(seq.frame_t_ns)} frames, {len(seq.imu)} IMU samples"
@@ -73,6 +77,7 @@ def main() -> None:
     frames = np.linspace(0, n - 1, min(a.frames, n)).astype(int).tolist()
     seq.image(frames[0])
     renderer = seq._renderer(0)
+    renderer = getattr(renderer, "renderer", renderer)  # the hall camera's canvas rasteriser
     poses = [seq.T_world_cam(i) for i in frames]
     wall, cpu = _timed(renderer.render, poses)
     print(
@@ -133,7 +138,7 @@ def main() -> None:
         )
 
     if a.all_frames:
-        full = make_sequence(a.sequence, seed=0)
+        full = make_sequence(a.sequence, seed=0, appearance=a.appearance)
         w0 = time.perf_counter()
         for i in range(len(full.frame_t_ns)):
             full.image(i, 0)

@@ -54,7 +54,8 @@ class Appearance:
     vignette_at_corner: float = 0.72  # relative brightness in the image corners
     motion_blur: bool = True
     distortion: bool = True
-    optics_blur_px: float = 0.1  # lens + sensor point-spread function (Gaussian sigma)
+    optics_blur_px: float = 0.0  # extra point-spread function (Gaussian sigma; the canvas
+    # resampling through the lens already softens as much as the real frames are soft)
     read_noise_dn: float = 0.8  # at gain 1; multiplies with the gain
     shot_noise_dn2_per_dn: float = 0.0065  # photon noise variance per grey level, at gain 1
     cam1_gain: float = 0.97  # the right camera is a little darker

@@ -37,7 +37,8 @@ COARSE_PX = 8  # light and blur are computed at every 8th pixel and interpolated
 CANVAS_SCALE = 0.8  # canvas focal length / cam0's: covers the lens's field of view with 1.2x
 # the raw pixels; the lens resampling then softens the centre a little (part of the optics)
 EXPOSURE_REF_S = 0.012  # exposure time that maps albedo x irradiance 1.0 to 255 at gain 1
-MAX_BLUR_SAMPLES = 8
+MAX_BLUR_SAMPLES = 6
+BLUR_SAMPLE_PX = 1.5  # one shifted sample per 1.5 px of blur (bilinear fills in between)
 _CANVAS_MARGIN_PX = 3
 
 
@@ -161,7 +162,7 @@ class HallCamera:
         """The raw-frame albedo: the canvas seen through the lens, averaged along the blur."""
         cv2 = self._cv2
         length = float(np.sqrt(np.max(np.sum(blur**2, axis=-1)))) if blur.size else 0.0
-        n = int(np.clip(np.ceil(length / 1.0), 1, MAX_BLUR_SAMPLES))
+        n = int(np.clip(np.ceil(length / BLUR_SAMPLE_PX), 1, MAX_BLUR_SAMPLES))
         if n == 1:
             return cv2.remap(ideal, self.map_x, self.map_y, cv2.INTER_LINEAR,
                              borderMode=cv2.BORDER_REPLICATE).astype(np.float32)
@@ -184,10 +185,12 @@ class HallCamera:
         oy, ox = rng.integers(0, self.height), rng.integers(0, self.width)
         field = self._noise[oy : oy + self.height, ox : ox + self.width]
         g = exposure.gain
-        var = np.maximum(signal_dn, 0.0) * np.float32(a.shot_noise_dn2_per_dn * g)
-        var += np.float32((a.read_noise_dn * g) ** 2)
+        # noise variance: shot (proportional to the signal, which is never negative) + read
+        var = cv2.addWeighted(signal_dn, float(a.shot_noise_dn2_per_dn * g), signal_dn, 0.0,
+                              float((a.read_noise_dn * g) ** 2))
         noisy = cv2.add(signal_dn, cv2.multiply(field, cv2.sqrt(var)))
-        return cv2.convertScaleAbs(np.maximum(noisy, 0.0))  # rounds, saturates to 0..255
+        cv2.max(noisy, 0.0, dst=noisy)
+        return cv2.convertScaleAbs(noisy)  # rounds and saturates to 0..255
 
     # -- one frame -----------------------------------------------------------------------------
 

@@ -177,4 +177,4 @@ class Renderer:
         cv2.copyTo(iz[by : by + bh, bx : bx + bw], sub, zb[by : by + bh, bx : bx + bw])
         if ids is not None:
             roi = ids[y0 + by : y0 + by + bh, x0 + bx : x0 + bx + bw]
-            roi[sub > 0] = face
+            cv2.copyTo(np.full(roi.shape, face, np.int16), sub, roi)
