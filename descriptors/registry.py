@@ -98,6 +98,8 @@ CNN_MODELS: dict[str, tuple[int, bool, str]] = {
     "hardnet64": (64, True, "HardNet with a 64-D last layer, 64-bit sign code"),
     "sosnet64": (64, True, "SOSNet with a 64-D last layer, 64-bit sign code"),
     "hynet64": (64, True, "HyNet with a 64-D last layer, 64-bit sign code"),
+    "tfeat128": (128, False, "TFeat trained on real UBC patches (converted, MIT), 128-D float32"),
+    "hardtfeat128": (128, False, "TFeat layout trained with the HardNet loss on UBC (converted, MIT), 128-D float32"),
 }
 
 
