@@ -156,3 +156,14 @@ def test_world_photographs_never_train_vocabularies():
     aliases = {"cat": "chelsea", "clock": "clock_motion", "immunohistochemistry": "ihc"}
     training = {aliases.get(n, n) for n in SKIMAGE_IMAGES}
     assert stems and not stems & training
+
+
+def test_a_training_hall_without_photographs():
+    """``hall-procedural`` (for descriptor training data) is another hall: no photograph, and
+    built from any layout seed."""
+    from mrsim.data.synth.world import WORLD_SEED, build_world
+
+    train = build_world(WORLD_SEED + 7, recipe="hall-procedural")
+    assert train.key["textures"].startswith("hall-procedural") and train.version == "v2"
+    with pytest.raises(ValueError, match="unknown texture recipe"):
+        build_world(WORLD_SEED, recipe="chrome")

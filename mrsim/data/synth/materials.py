@@ -12,7 +12,8 @@ from the same side (perceptual aliasing for place recognition).
 Photographic detail comes only from the images in :data:`WORLD_IMAGE_FILES` (scikit-image's
 bundled garage scene), which no vocabulary or descriptor of the project is trained on
 (``mrsim/server/vocab_build.py`` and ``descriptors`` use other images); a test keeps the sets
-disjoint.
+disjoint. A hall made to *train* descriptors on (recipe ``hall-procedural``, with its own layout
+seed) uses no photograph at all.
 """
 
 from __future__ import annotations
@@ -94,7 +95,7 @@ def _soft_blobs(img, rng, count, radius_px_range, depth_range) -> None:
     img += cv2.GaussianBlur(layer, (0, 0), sigma)
 
 
-def _floor(img, rng, px_per_m) -> None:
+def _floor(img, rng, px_per_m, photos=()) -> None:
     h, w = img.shape
     area = h * w / px_per_m**2
     img += _mottle((h, w), rng, 0.025, 0.007)
@@ -107,7 +108,7 @@ def _floor(img, rng, px_per_m) -> None:
         cv2_line(img, (0, y), (w, y), 0.78, 0.1 * px_per_m)
 
 
-def _wall(img, rng, px_per_m) -> None:
+def _wall(img, rng, px_per_m, photos=()) -> None:
     h, w = img.shape
     img += _mottle((h, w), rng, 0.02, 0.006)
     period = rng.uniform(0.15, 0.3) * px_per_m  # corrugated cladding, low contrast
@@ -137,7 +138,7 @@ def _wall(img, rng, px_per_m) -> None:
         draw_text(img[int(y):int(y + s * 0.7), int(x):int(x + s)], rng, 1, (0.2 * s, 0.35 * s))
 
 
-def _ceiling(img, rng, px_per_m) -> None:
+def _ceiling(img, rng, px_per_m, photos=()) -> None:
     h, w = img.shape
     img += _mottle((h, w), rng, 0.015, 0.005)
     step = rng.uniform(1.5, 2.5) * px_per_m
@@ -158,7 +159,7 @@ def _panelled(img, rng, px_per_m, panel_m, seam_grey) -> list[tuple[float, float
     return panels
 
 
-def _machine(img, rng, px_per_m) -> None:
+def _machine(img, rng, px_per_m, photos=()) -> None:
     import cv2
 
     h, w = img.shape
@@ -191,12 +192,11 @@ def _machine(img, rng, px_per_m) -> None:
         for s in np.arange(-step, w, 2 * step):
             pts = np.array([[s, h], [s + step, h], [s + 2 * step, y0], [s + step, y0]])
             cv2.fillConvexPoly(img, pts.astype(np.int32), 0.12, cv2.LINE_AA)
-    photos = world_photos()
     if photos and rng.random() < 0.5:  # machinery detail from the garage photographs
         blend_sample(img, rng, (0.15, 0.3), (0.4, 1.0), samples=photos)
 
 
-def _cabinet(img, rng, px_per_m) -> None:
+def _cabinet(img, rng, px_per_m, photos=()) -> None:
     h, w = img.shape
     img += _mottle((h, w), rng, 0.012, 0.005)
     doors = max(1, int(round(w / (rng.uniform(0.5, 0.8) * px_per_m))))
@@ -216,7 +216,7 @@ def _cabinet(img, rng, px_per_m) -> None:
                   (0.04 * px_per_m, 0.08 * px_per_m))
 
 
-def _shelf(img, rng, px_per_m) -> None:
+def _shelf(img, rng, px_per_m, photos=()) -> None:
     h, w = img.shape
     img += _mottle((h, w), rng, 0.015, 0.006)
     levels = h - np.cumsum(rng.uniform(0.5, 0.8, size=10)) * px_per_m
@@ -236,7 +236,7 @@ def _shelf(img, rng, px_per_m) -> None:
         cv2_line(img, (x, 0), (x, h), 0.2, 0.08 * px_per_m)
 
 
-def _pillar(img, rng, px_per_m) -> None:
+def _pillar(img, rng, px_per_m, photos=()) -> None:
     import cv2
 
     h, w = img.shape
@@ -249,7 +249,7 @@ def _pillar(img, rng, px_per_m) -> None:
         cv2.fillConvexPoly(img, pts.astype(np.int32), 0.12, cv2.LINE_AA)
 
 
-def _platform(img, rng, px_per_m) -> None:
+def _platform(img, rng, px_per_m, photos=()) -> None:
     img += _mottle(img.shape, rng, 0.02, 0.01)
 
 
@@ -263,18 +263,20 @@ MATERIAL_KINDS = tuple(_RECIPES)
 
 
 def make_albedo(kind: str, shape_hw: tuple[int, int], rng: np.random.Generator,
-                texel_m: float) -> np.ndarray:
-    """A uint8 albedo texture (255 = white) of ``shape_hw`` texels for a surface of ``kind``."""
+                texel_m: float, photos: tuple[np.ndarray, ...] | None = None) -> np.ndarray:
+    """A uint8 albedo texture (255 = white) of ``shape_hw`` texels for a surface of ``kind``;
+    ``photos`` lends photographic detail (default :func:`world_photos`; ``()``: none)."""
     painter, base_range = _RECIPES[kind]
     img = np.full(shape_hw, rng.uniform(*base_range), np.float32)
-    painter(img, rng, 1.0 / texel_m)
+    painter(img, rng, 1.0 / texel_m, world_photos() if photos is None else photos)
     return np.clip(img * 255.0 + 0.5, 0, 255).astype(np.uint8)
 
 
-def model_skin(kind: str, model: int, side: int, seed: int, texel_m: float) -> np.ndarray:
+def model_skin(kind: str, model: int, side: int, seed: int, texel_m: float,
+               photos: tuple[np.ndarray, ...] | None = None) -> np.ndarray:
     """The albedo of side ``side`` (0-3 vertical, 4 top) of model ``model`` of ``kind``, large
     enough for any face of that kind; faces crop it from its bottom-left corner (the floor)."""
     shape = (int(np.ceil(MODEL_SKIN_M[1] / texel_m)), int(np.ceil(MODEL_SKIN_M[0] / texel_m)))
     rng = np.random.Generator(np.random.PCG64(np.random.SeedSequence(
         [seed, 0x5C1, MATERIAL_KINDS.index(kind), model, side])))
-    return make_albedo(kind, shape, rng, texel_m)
+    return make_albedo(kind, shape, rng, texel_m, photos)

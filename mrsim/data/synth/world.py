@@ -24,7 +24,7 @@ from mrsim.data.synth.layout import Box
 # texture recipe, renderer).
 WORLD_VERSION = "v1"  # the glyph world (appearance ``easy``)
 HALL_WORLD_VERSION = "v2"  # the machine-hall materials (appearances ``euroc`` and ``hard``)
-RECIPES = ("glyph", "hall")
+RECIPES = ("glyph", "hall", "hall-procedural")  # the last: no photographs (for training data)
 WORLD_SEED = 1403636579  # one hall shared by every sequence, whatever the sequence's own seed
 TEXEL_M = 0.012  # texture resolution on every surface
 FLOOR_TILE_M = 2.5
@@ -151,24 +151,27 @@ def box_models(boxes: tuple[Box, ...], seed: int) -> list[int]:
     return [int(rng.integers(MODELS_PER_KIND.get(b.kind, 1))) for b in boxes]
 
 
-def generate_albedo(faces: FaceSet, boxes: tuple[Box, ...], seed: int) -> list[np.ndarray]:
+def generate_albedo(faces: FaceSet, boxes: tuple[Box, ...], seed: int,
+                    photos: bool = True) -> list[np.ndarray]:
     """Machine-hall albedo textures (the ``hall`` recipe): hall tiles each unique, boxes cropped
-    from their model's skin at the floor (bottom-left) so that boxes of one model look alike."""
+    from their model's skin at the floor (bottom-left) so that boxes of one model look alike.
+    ``photos=False`` (recipe ``hall-procedural``) leaves out every photograph."""
     from mrsim.data.synth.materials import make_albedo, model_skin
 
     shapes = texture_shape(faces)
     models = box_models(boxes, seed)
+    pool = None if photos else ()
     skins: dict = {}
     out = []
     for i, ((b, side), kind) in enumerate(zip(face_owners(boxes), faces.kinds)):
         h, w = (int(v) for v in shapes[i])
         if b < 0:
             rng = np.random.Generator(np.random.PCG64(np.random.SeedSequence([seed, 0xA1B, i])))
-            out.append(make_albedo(kind, (h, w), rng, TEXEL_M))
+            out.append(make_albedo(kind, (h, w), rng, TEXEL_M, pool))
             continue
         key = (kind, models[b], side)
         if key not in skins:
-            skins[key] = model_skin(kind, models[b], side, seed, TEXEL_M)
+            skins[key] = model_skin(kind, models[b], side, seed, TEXEL_M, pool)
         skin = skins[key]
         if skin.shape[0] < h or skin.shape[1] < w:
             skin = np.pad(skin, ((max(h - skin.shape[0], 0), 0), (0, max(w - skin.shape[1], 0))),
@@ -234,7 +237,8 @@ def appearance_key(seed: int, n_faces: int, recipe: str = "glyph") -> dict:
 @functools.lru_cache(maxsize=4)
 def build_world(seed: int = WORLD_SEED, recipe: str = "glyph") -> World:
     """The hall for ``seed`` (``WORLD_SEED`` is the one every sequence uses) with the textures
-    of ``recipe`` ("glyph": world v1, the ``easy`` appearance; "hall": machine-hall albedo);
+    of ``recipe`` ("glyph": world v1, the ``easy`` appearance; "hall": machine-hall albedo;
+    "hall-procedural": the same materials without photographs, to render training data from);
     built once per process, its textures read from the cache when another process made them."""
     from mrsim.cache import ArrayCache
 
@@ -251,6 +255,6 @@ def build_world(seed: int = WORLD_SEED, recipe: str = "glyph") -> World:
         textures = [t.reshape(s) for t, s in zip(np.split(hit["texels"], splits), shapes)]
     else:
         textures = (generate_textures(faces, seed) if recipe == "glyph"
-                    else generate_albedo(faces, boxes, seed))
+                    else generate_albedo(faces, boxes, seed, photos=recipe == "hall"))
         cache.put(key, {"texels": np.concatenate([t.ravel() for t in textures])})
     return World(seed, boxes, faces, textures, recipe)
