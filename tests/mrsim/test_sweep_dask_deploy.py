@@ -120,6 +120,40 @@ axes:
     pd.testing.assert_frame_equal(dask_csv, local_csv)
 
 
+@pytest.mark.slow
+def test_nodes_with_a_cache_each_give_the_same_results_as_a_local_sweep(tmp_path, monkeypatch):
+    """Two "nodes" (`dask worker --nworkers 1` each, with its own empty $MRSIM_CACHE): each
+    fills its own cache with what it meets, and the files match a local sweep's."""
+    dep = _deployment(tmp_path / "deploy")
+    try:
+        dep.start_scheduler(idle_timeout_s=600)
+        for node in ("node1", "node2"):
+            (tmp_path / node).mkdir()
+            dep.start_workers(1, 1, env={"MRSIM_CACHE": str(tmp_path / node)}, name=node)
+        plan = _real_sweep(tmp_path / "def", """\
+base: {tiny}
+set: {{duration_s: 5}}
+axes:
+  descriptor: [brief256, orb256]
+  link: [64kbps, unlimited]
+""")
+        report = run_sweep(plan, tmp_path / "dask", scheduler=dep.address,
+                           progress=io.StringIO())
+        pids = {json.loads((RunStore(tmp_path / "dask").run_dir(r.run_id) / "run.json")
+                            .read_text())["pid"] for r in plan.runs}
+    finally:
+        _stop_and_check(dep)
+    assert report.ok and report.finished == 4, report.failed
+    assert len(pids) == 2  # both nodes ran runs
+    assert all(any((tmp_path / node / "features").rglob("*.arr")) for node in ("node1", "node2"))
+    monkeypatch.setenv("MRSIM_CACHE", str(tmp_path / "local-cache"))
+    local = run_sweep(plan, tmp_path / "local", workers=1, progress=io.StringIO())
+    assert local.ok
+    for run in plan.runs:
+        assert_same_run_files(RunStore(tmp_path / "dask").run_dir(run.run_id),
+                              RunStore(tmp_path / "local").run_dir(run.run_id))
+
+
 def test_workers_with_other_vocabularies_fail_their_runs_with_one_line(cluster, tmp_path):
     """The sweep expects other asset digests than the workers' files have (as with a worker
     holding another vocabulary): each run fails at once, with one line naming both."""
