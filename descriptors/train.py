@@ -324,7 +324,8 @@ def write_model_card(path: Path, meta: dict, evaluation_rows: list[dict] | None 
         f"- loss: `{cfg['loss']}`" + (f", teacher `{meta['teacher']}`" if meta.get("teacher") else "")
         + f"; weights {cfg['loss_weights']}",
         f"- data: {meta['train_pairs']:,} patch pairs of {meta['train_points']:,} surface points: "
-        f"{len(data['images'])} scikit-image samples x {data['views_per_image']} random homographic/photometric "
+        f"{len(data['images'])} bundled sample photographs ({', '.join(data['images'])}) x "
+        f"{data['views_per_image']} random homographic/photometric "
         f"views, {data['textures']} procedural textures; {meta['synthetic_world_pairs']:,} multi-view pairs from "
         f"the synthetic world; corners from `detect_corners`, support {data['support_px']} px -> "
         f"{data['patch_px']} px patches; rotation augmentation p={data['pair_rotation_prob']}. "
