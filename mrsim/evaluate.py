@@ -75,14 +75,46 @@ def trajectories(sim) -> dict[str, dict[str, np.ndarray]]:
     return out
 
 
+def kind_accounting(messages, name: str) -> tuple[dict, dict]:
+    """Per message kind of one robot: bytes sent (handed to the link) and message counts."""
+    from mrsim.recorder import MESSAGE_KINDS
+
+    sent = {k: 0 for k in MESSAGE_KINDS}
+    counts = {k: {"made": 0, "sent": 0, "delivered": 0} for k in MESSAGE_KINDS}
+    for m in messages:
+        if m.robot != name or m.kind not in sent:
+            continue
+        c = counts[m.kind]
+        c["made"] += 1
+        if m.t_sent_s is not None:
+            c["sent"] += 1
+            sent[m.kind] += m.size_bytes
+        c["delivered"] += m.outcome == "delivered"
+    return sent, counts
+
+
+def _bits_per_feature(msgs) -> float | None:
+    feats = sum(m.n_features for m in msgs if m.t_sent_s is not None)
+    size = sum(m.size_bytes for m in msgs if m.t_sent_s is not None and m.n_features)
+    return size * 8 / feats if feats else None
+
+
 def _robot_summary(state, r, sim, traj, sc) -> dict:
+    from mrsim.recorder import DOWNLINK_KINDS, UPLINK_KINDS
+
     rec = sim.recorder
     name = state.name
-    kf_msgs = [m for m in rec.messages if m.kind == "keyframe" and m.robot == name]
+    exchange = sim.exchanges[r] if sim.exchanges else None
+    primary = exchange.primary_kind if exchange is not None else "keyframe"
+    mine = [m for m in rec.messages if m.robot == name]
+    kf_msgs = [m for m in mine if m.kind == primary]
     delivered = [m for m in kf_msgs if m.outcome == "delivered"]
     kf_time = {k.kf_id: k.t_s for k in rec.keyframes if k.robot == name}
     lat = [m.t_delivered_s - kf_time[m.id] for m in delivered]
-    down = [m for m in rec.messages if m.kind == "correction" and m.robot == name]
+    up_msgs = [m for m in mine if m.kind in UPLINK_KINDS]
+    down = [m for m in mine if m.kind in DOWNLINK_KINDS]
+    bytes_by_kind, messages_by_kind = kind_accounting(mine, name)
+    full_kfs = [m for m in mine if m.kind == "keyframe"]
     duration = float(state.t_data_s[-1] - state.t_data_s[0])
     up_stats = sim.uplinks[r].stats
     # bytes that went over the link by the end (a message still in flight then is not counted)
@@ -102,12 +134,12 @@ def _robot_summary(state, r, sim, traj, sc) -> dict:
         "ate_rmse_m_online": _ate(t, traj["online"], traj["gt"]),
         "ate_rmse_m_odom": _ate(t, traj["odom"], traj["gt"]),
         **_rpe(t, traj["final"], traj["gt"]),
-        "keyframes": len(kf_msgs),
+        "keyframes": len(kf_time),
         "keyframes_sent": sum(m.t_sent_s is not None for m in kf_msgs),
         "keyframes_delivered": len(delivered),
         "keyframes_dropped_by_sender": sum(m.outcome == "dropped-by-sender" for m in kf_msgs),
         "keyframes_lost": sum(m.outcome == "lost" for m in kf_msgs),
-        "uplink_bytes": int(sum(m.size_bytes for m in kf_msgs if m.t_sent_s is not None)),
+        "uplink_bytes": int(sum(m.size_bytes for m in up_msgs if m.t_sent_s is not None)),
         "uplink_wire_bytes": int(wire),
         "uplink_kbps": wire * 8 / 1000 / active if active > 0 else 0.0,
         "uplink_active_s": active,
@@ -119,6 +151,12 @@ def _robot_summary(state, r, sim, traj, sc) -> dict:
         "loops_rejected": sum(not lp.accepted and lp.robot_b == name for lp in loops),
         "loops_false": sum(not lp.true_loop for lp in acc if lp.robot_b == name),
         "mean_delivery_latency_s": float(np.mean(lat)) if lat else None,
+        "bytes_by_kind": bytes_by_kind,
+        "messages_by_kind": messages_by_kind,
+        "keyframe_bytes_mean": (float(np.mean([m.size_bytes for m in full_kfs]))
+                                if full_kfs else None),
+        "bits_per_feature": _bits_per_feature(full_kfs),
+        **({"exchange": exchange.stats()} if exchange is not None and exchange.stats() else {}),
     }
 
 
@@ -161,10 +199,22 @@ def evaluate(sc, prepared, sim, wall0: float):
         "loops_false": sum(not lp.true_loop for lp in acc),
         "loops_rejected": sum(not lp.accepted for lp in rec.loops),
         "decode_errors": rec.decode_errors,
+        "robot_decode_errors": rec.robot_decode_errors,
+        "exchange": _exchange_summary(sc, sim.server),
         "optimisations": sim.server.state.optimisations,
         "robots": robots,
     }
     return RunResult(summary=summary, recorder=rec, trajectories=traj)
+
+
+def _exchange_summary(sc, server) -> dict:
+    out = {"strategy": sc.exchange.strategy, "compression": sc.exchange.compression,
+           "verify_budget": sc.server.verify_budget,
+           "verifications_refused_by_budget": server.budget.refused,
+           "late_keyframes": server.state.late_keyframes}
+    if server.two_stage is not None:
+        out.update(server.two_stage.stats())
+    return out
 
 
 def _link_dict(text: str) -> dict:

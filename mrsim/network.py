@@ -18,7 +18,11 @@ class LinkFactory:
                 if r.uplink is not None:
                     raise ConfigError(f"robots[{i}].uplink: per-robot uplinks are not allowed with "
                                       f"network.medium: shared (the medium has one spec)")
-            from netmodels import SharedMedium
+            from netmodels import SharedMedium, parse_link
+
+            if parse_link(sc.network.uplink).has_contacts:
+                raise ConfigError("network.uplink: contact windows (contact=, rendezvous=) are "
+                                  "per link; not allowed with network.medium: shared")
 
             self.medium = SharedMedium(env, sc.network.uplink, medium_rng,
                                        scheduling=sc.network.scheduling)
@@ -28,12 +32,51 @@ class LinkFactory:
 
         if self.medium is not None:
             return self.medium.link(robot.name)
-        return Link(self.env, self.sc.robot_uplink(robot), rng, f"{robot.name}/up")
+        return Link(self.env, robot_spec(self.sc.robot_uplink(robot), robot.name), rng,
+                    f"{robot.name}/up")
 
     def downlink(self, robot, rng: np.random.Generator):
         from netmodels import Link
 
-        return Link(self.env, self.sc.robot_downlink(robot), rng, f"{robot.name}/down")
+        return Link(self.env, robot_spec(self.sc.robot_downlink(robot), robot.name), rng,
+                    f"{robot.name}/down")
+
+
+    def uplink_streams(self, robot, rng: np.random.Generator):
+        """Two-stage exchange: ``(uplink, global_link, answer_link)``. On a per-robot uplink the
+        two streams get their own queues, served a packet at a time in turn (a netmodels
+        round-robin medium of the robot's uplink spec), so a global never waits behind a whole
+        keyframe answer; on a shared medium both use the robot's one link."""
+        if self.medium is not None:
+            link = self.medium.link(robot.name)
+            return link, link, link
+        from netmodels import SharedMedium
+
+        medium = SharedMedium(self.env, robot_spec(self.sc.robot_uplink(robot), robot.name), rng,
+                              scheduling="round-robin", name=f"{robot.name}/up")
+        return MediumUplink(medium), medium.link("global"), medium.link("answer")
+
+
+class MediumUplink:
+    """A robot's round-robin uplink seen as one link (``stats``, ``queue_bytes``)."""
+
+    def __init__(self, medium):
+        self.medium = medium
+
+    @property
+    def stats(self):
+        return self.medium.stats
+
+    @property
+    def queue_bytes(self) -> int:
+        return int(self.medium.stats.queue_bytes)
+
+
+def robot_spec(text: str, robot: str):
+    """The link spec of one robot: a ``rendezvous=FILE`` term reads that robot's windows."""
+    from netmodels import parse_link
+
+    return parse_link(text).for_node(robot)
 
 
 def sample_queues(env, names, uplinks, downlinks, samples: list, period_s: float = 0.5):
@@ -52,9 +95,11 @@ def link_timeline(samples: list, messages) -> list:
     the send policy, the queue or the channel) from the moment it was made or sent."""
     from mrsim.recorder import LinkSample
 
+    from mrsim.recorder import UPLINK_KINDS
+
     by_link: dict[tuple[str, str], list] = {}
     for m in messages:
-        d = "up" if m.kind == "keyframe" else "down"
+        d = "up" if m.kind in UPLINK_KINDS else "down"
         by_link.setdefault((m.robot, d), []).append(m)
     cols = {}
     for key, ms in by_link.items():

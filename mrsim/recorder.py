@@ -7,16 +7,22 @@ from dataclasses import dataclass, field
 import numpy as np
 
 
+UPLINK_KINDS = ("keyframe", "global", "odometry")  # robot -> server
+DOWNLINK_KINDS = ("request", "correction")  # server -> robot
+MESSAGE_KINDS = UPLINK_KINDS + DOWNLINK_KINDS
+
+
 @dataclass
 class MessageRecord:
     robot: str
-    kind: str  # "keyframe" (uplink) or "correction" (downlink)
+    kind: str  # one of MESSAGE_KINDS
     id: int
     size_bytes: int
     t_sent_s: float | None  # None: dropped by the send policy before reaching the link
     t_delivered_s: float | None = None
     outcome: str = "pending"  # delivered | lost | dropped-by-sender | in-flight
     t_made_s: float = 0.0  # when the message was created
+    n_features: int = 0  # keyframe messages: the features they carry
 
 
 @dataclass
@@ -63,5 +69,6 @@ class Recorder:
     loops: list[LoopRecord] = field(default_factory=list)
     link_samples: list[LinkSample] = field(default_factory=list)
     keyframes: list[KeyframeRecord] = field(default_factory=list)
-    decode_errors: int = 0
+    decode_errors: int = 0  # messages the server could not decode (counted, dropped)
+    robot_decode_errors: int = 0  # downlink messages a robot could not decode (counted, dropped)
     log: list[str] = field(default_factory=list)

@@ -20,6 +20,7 @@ class SimOutcome:
     senders: list
     end_s: float
     final_kf_poses: dict = field(default_factory=dict)  # robot -> kf -> T_map_body
+    exchanges: list = field(default_factory=list)  # per robot, mrsim.robot.exchange
 
 
 def _descriptor_info(name: str):
@@ -31,9 +32,9 @@ def _descriptor_info(name: str):
 def simulate(sc: Scenario, prepared, robot_rngs, server_rngs) -> SimOutcome:
     import simpy
 
-    from mrsim.messages import decode, descriptor_code
+    from mrsim.messages import descriptor_code
     from mrsim.network import LinkFactory, link_timeline, sample_queues
-    from mrsim.robot.process import RobotState, apply_correction, robot_process
+    from mrsim.robot.process import RobotState, handle_downlink, robot_process
     from mrsim.robot.sender import Outgoing, Sender
     from mrsim.server.process import Server
     from mrsim.server.vocab_build import load_vocabulary
@@ -45,7 +46,7 @@ def simulate(sc: Scenario, prepared, robot_rngs, server_rngs) -> SimOutcome:
     names = [p.spec.name for p in prepared]
     links = LinkFactory(env, sc, server_rngs["medium"])
     inbox = simpy.Store(env)
-    states, uplinks, downlinks, senders = [], [], [], []
+    states, uplinks, downlinks, senders, exchanges = [], [], [], [], []
 
     for p, rngs in zip(prepared, robot_rngs):
         cam = p.features.camera
@@ -65,38 +66,38 @@ def simulate(sc: Scenario, prepared, robot_rngs, server_rngs) -> SimOutcome:
 
     down_senders: list = []
 
-    def send_correction(robot: int, data: bytes, seq: int) -> None:
-        rec_m = MessageRecord(names[robot], "correction", seq, len(data), None, t_made_s=env.now)
-        rec.messages.append(rec_m)
-        down_senders[robot].offer(Outgoing(seq, data, rec_m))
+    def downlink_sender(kind: str):
+        def send(robot: int, data: bytes, seq: int) -> None:
+            rec_m = MessageRecord(names[robot], kind, seq, len(data), None, t_made_s=env.now)
+            rec.messages.append(rec_m)
+            down_senders[robot].offer(Outgoing(seq, data, rec_m))
+        return send
 
+    vocabulary = load_vocabulary(sc.descriptor)
     server = Server(
         env, sc.server, names, [s.T_B_C for s in states], [s.K for s in states], info.binary,
-        code, load_vocabulary(sc.descriptor), rec, server_rngs["server"], send_correction,
-        loop_truth,
+        code, vocabulary, rec, server_rngs["server"], downlink_sender("correction"),
+        loop_truth, exchange=sc.exchange, send_request=downlink_sender("request"),
     )
 
     for p, rngs, state in zip(prepared, robot_rngs, states):
-        up = links.uplink(p.spec, rngs["uplink"])
+        if sc.exchange.strategy == "two-stage":
+            up, *streams = links.uplink_streams(p.spec, rngs["uplink"])
+        else:
+            up = links.uplink(p.spec, rngs["uplink"])
+            streams = [up]
         down = links.downlink(p.spec, rngs["downlink"])
         uplinks.append(up)
         downlinks.append(down)
+        exchange = make_exchange(env, sc, state, streams, inbox, rec, vocabulary)
+        senders.append(exchange.sender)
+        exchanges.append(exchange)
 
-        def delivered_up(item, t, _inbox=inbox):
-            item.meta.delivered = True
-            _inbox.put(item.data)
-
-        def sent_hook(item):
-            item.meta.sent = True
-
-        s = Sender(env, up, sc.send.policy, sc.send.max_backlog, delivered_up, on_transmit=sent_hook)
-        senders.append(s)
-
-        def delivered_down(item, t, _state=state):
-            apply_correction(_state, decode(item.data))
+        def delivered_down(item, t, _state=state, _exchange=exchange):
+            handle_downlink(_state, _exchange, item.data, rec, env.now)
 
         down_senders.append(Sender(env, down, "fifo", 1, delivered_down))
-        env.process(robot_process(env, state, s, p.features, sc.features, code, info.bits,
+        env.process(robot_process(env, state, exchange, p.features, sc.features, code, info.bits,
                                   rngs["depth"], rec))
 
     env.process(server.process(inbox))
@@ -106,4 +107,48 @@ def simulate(sc: Scenario, prepared, robot_rngs, server_rngs) -> SimOutcome:
     env.run(until=end_s + sc.server.drain_s + 1e-6)
     final = server.final_poses()
     rec.link_samples = link_timeline(samples, rec.messages)
-    return SimOutcome(rec, states, server, uplinks, downlinks, senders, end_s, final)
+    return SimOutcome(rec, states, server, uplinks, downlinks, senders, end_s, final,
+                      exchanges=exchanges)
+
+
+def make_exchange(env, sc: Scenario, state, streams, inbox, rec: Recorder, vocabulary):
+    """The robot's exchange strategy and its sender(s) (mrsim.robot.exchange). ``streams``: the
+    uplink, or for two-stage its (global, answer) streams."""
+    from mrsim.robot.exchange import AdaptiveExchange, FullExchange, TwoStageExchange
+    from mrsim.robot.sender import Sender
+
+    def delivered_up(item, t):
+        if item.meta is not None:
+            item.meta.delivered = True
+        inbox.put(item.data)
+
+    def sent_hook(item):
+        if item.meta is not None:
+            item.meta.sent = True
+
+    ex = sc.exchange
+    uplink = streams[0]
+    if ex.strategy == "two-stage":
+        main = Sender(env, uplink, sc.send.policy, sc.send.max_backlog, delivered_up,
+                      on_transmit=sent_hook)
+        answers = Sender(env, streams[-1], "drop-oldest", ex.answer_backlog, delivered_up)
+        return TwoStageExchange(env, state, main, answers, rec, vocabulary, ex)
+    if ex.strategy == "adaptive":
+        holder: list = []
+
+        def transmitted(item):
+            sent_hook(item)
+            holder[0].transmitted(item)
+
+        def delivered(item, t):
+            delivered_up(item, t)
+            holder[0].delivered(item, t)
+
+        main = Sender(env, uplink, sc.send.policy, sc.send.max_backlog, delivered,
+                      on_transmit=transmitted, on_left_queue=lambda it, t: holder[0].left_queue(it, t))
+        odometry = Sender(env, uplink, "fifo", 1, delivered_up)
+        holder.append(AdaptiveExchange(env, state, main, odometry, rec, ex))
+        return holder[0]
+    main = Sender(env, uplink, sc.send.policy, sc.send.max_backlog, delivered_up,
+                  on_transmit=sent_hook)
+    return FullExchange(env, state, main, rec, ex.compression)

@@ -266,7 +266,7 @@ class Engine:
         self._qlim_b = spec.queue_bytes
         self._qlim_p = spec.queue_packets
         self._limited = spec.queue_bytes is not None or spec.queue_packets is not None
-        self._outages = tuple((o.start_s, o.end_s) for o in spec.outages)
+        self._outages = spec.down_windows  # outages, and outside any contact windows
         self._k_out = 0
         self._cursor = None
         if spec.trace_path is not None:

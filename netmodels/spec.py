@@ -17,6 +17,10 @@ Grammar: comma-joined terms, in any order, each at most once (``outage=`` may re
 ``outage=10s..12s``                             the link is down in [10 s, 12 s)
 ``reorder``                                     let jitter reorder packets
 ``pathloss=wifi-80211g[:exponent=3.5]``         distance-dependent rate and loss
+``contact=10s..40s``                            up only in its contact windows (repeatable)
+``rendezvous=FILE[:node=NAME]``                 contact windows of NAME from a file of
+                                                ``node,t_start_s,t_end_s`` rows
+                                                (``LinkSpec.for_node`` picks the node)
 a preset name (``lte``, ``wifi``, ...)           the preset's terms; other terms override them
 =============================================  =================================================
 """
@@ -30,6 +34,13 @@ from itertools import pairwise
 from typing import TYPE_CHECKING, Any
 
 from netmodels import units
+from netmodels.contact import (
+    ContactWindow,
+    check_windows,
+    down_intervals,
+    load_contact_file,
+    merge_intervals,
+)
 from netmodels.errors import NetmodelsError, did_you_mean
 from netmodels.maths import JITTER_DISTS, ge_stationary_loss, payload_per_packet_bytes
 from netmodels.pathloss import PARAMETERS as PATHLOSS_PARAMETERS
@@ -131,6 +142,9 @@ class LinkSpec:
     trace_path: str | None = None
     outages: tuple[Outage, ...] = ()
     pathloss: PathLossModel | None = None
+    contacts: tuple[ContactWindow, ...] = ()  # up only inside these (inline or from the file)
+    rendezvous_path: str | None = None  # file of node,t_start_s,t_end_s rows
+    rendezvous_node: str | None = None  # whose rows of that file ``contacts`` holds
 
     def __post_init__(self) -> None:
         if self.rate_bps is not None and not (self.rate_bps > 0 and math.isfinite(self.rate_bps)):
@@ -168,6 +182,9 @@ class LinkSpec:
             if b.start_s < a.end_s:
                 raise NetmodelsError(f"outage={_fmt_outage(b)} overlaps outage={_fmt_outage(a)}")
         object.__setattr__(self, "outages", ordered)
+        object.__setattr__(self, "contacts", check_windows(self.contacts, "contact="))
+        if self.rendezvous_node is not None and self.rendezvous_path is None:
+            raise NetmodelsError("rendezvous_node needs rendezvous_path (the file)")
 
     # -- derived quantities ---------------------------------------------------------------------
 
@@ -181,11 +198,36 @@ class LinkSpec:
         return self.loss.stationary_loss
 
     @property
+    def has_contacts(self) -> bool:
+        """Scheduled connectivity: inline contact windows or a rendezvous file."""
+        return bool(self.contacts) or self.rendezvous_path is not None
+
+    @property
+    def down_windows(self) -> tuple[tuple[float, float], ...]:
+        """Every interval in which the link is down: its outages and, with contact windows,
+        everything outside them."""
+        if self.rendezvous_path is not None and self.rendezvous_node is None:
+            raise NetmodelsError(f"rendezvous={self.rendezvous_path}: the link's node is not "
+                                 f"known; resolve it with spec.for_node(name) (or give :node=)")
+        out = tuple((o.start_s, o.end_s) for o in self.outages)
+        if self.has_contacts:
+            out = merge_intervals(out, down_intervals(self.contacts))
+        return out
+
+    def for_node(self, node: str) -> LinkSpec:
+        """This spec for one node of a rendezvous file (its windows); others are unchanged."""
+        if self.rendezvous_path is None:
+            return self
+        windows = load_contact_file(self.rendezvous_path).for_node(node)
+        return replace(self, contacts=windows, rendezvous_node=node)
+
+    @property
     def is_ideal(self) -> bool:
         """No capacity limit, no loss, no jitter, no outage: every message arrives after exactly
         ``latency_s`` (the fast path)."""
         return (self.rate_bps is None and self.trace_path is None and self.pathloss is None
                 and self.jitter_s == 0 and self.loss_rate == 0 and not self.outages
+                and not self.has_contacts
                 and isinstance(self.loss, BernoulliLoss) and self.reliable is None)
 
     # -- text -----------------------------------------------------------------------------------
@@ -197,7 +239,7 @@ class LinkSpec:
         """A JSON-able description (for summary files): the spec string and every field."""
         loss: dict[str, Any] = {"model": "bernoulli" if isinstance(self.loss, BernoulliLoss)
                                 else "gilbert-elliott", **asdict(self.loss)}
-        return {
+        out = {
             "spec": str(self),
             "rate_bps": self.rate_bps,
             "latency_s": self.latency_s,
@@ -218,6 +260,11 @@ class LinkSpec:
                 "name": self.pathloss.name, "tx_power_dbm": self.pathloss.tx_power_dbm,
                 "pl_d0_db": self.pathloss.pl_d0_db, "exponent": self.pathloss.exponent},
         }
+        if self.has_contacts:  # only then: summaries of links without windows stay as they were
+            out["contacts"] = [[w.start_s, w.end_s] for w in self.contacts]
+            out["rendezvous_path"] = self.rendezvous_path
+            out["rendezvous_node"] = self.rendezvous_node
+        return out
 
 
 # -- formatting --------------------------------------------------------------------------------
@@ -278,6 +325,12 @@ def _terms(s: LinkSpec) -> list[str]:
     if s.reorder:
         out.append("reorder")
     out.extend(f"outage={_fmt_outage(o)}" for o in s.outages)
+    if s.rendezvous_path is not None:
+        node = f":node={s.rendezvous_node}" if s.rendezvous_node is not None else ""
+        out.append(f"rendezvous={s.rendezvous_path}{node}")
+    else:
+        out.extend(f"contact={units.format_duration(w.start_s)}..{units.format_duration(w.end_s)}"
+                   for w in s.contacts)
     return out
 
 
@@ -288,7 +341,7 @@ _ARQ_KEYS = {"retries": "retries", "rto-min": "rto_min_s", "rto-init": "rto_init
 _GE_KEYS = {"p": "p", "r": "r", "bad-loss": "bad_loss", "good-loss": "good_loss",
             "1-h": "bad_loss", "1-k": "good_loss"}
 _KEYED = ("rate", "latency", "delay", "jitter", "loss", "queue", "mtu", "overhead", "trace",
-          "outage", "pathloss")
+          "outage", "pathloss", "contact", "rendezvous")
 _WORDS = ("unlimited", "reliable", "reorder", "ge-loss", "-jitter", "-loss") + _KEYED
 
 
@@ -368,15 +421,36 @@ def _parse_queue(term: str, value: str) -> dict[str, Any]:
     return {"queue_bytes": units.parse_size_bytes(value, what="queue"), "queue_packets": None}
 
 
-def _parse_outage(term: str, value: str) -> Outage:
+def _parse_interval(term: str, value: str, name: str, noun: str, example: str,
+                    reversed_hint: str = "") -> tuple[float, float]:
+    """``START..END`` of an ``outage=`` or ``contact=`` term, in seconds."""
     start, sep, end = value.partition("..")
     if not sep:
-        raise NetmodelsError(f"{term}: write an outage as outage=START..END (e.g. outage=10s..12s)")
-    a = units.parse_duration_s(start, what="outage start")
-    b = units.parse_duration_s(end, what="outage end")
+        raise NetmodelsError(f"{term}: write {noun} as {name}=START..END (e.g. {example})")
+    a = units.parse_duration_s(start, what=f"{name} start")
+    b = units.parse_duration_s(end, what=f"{name} end")
     if not b > a:
-        raise NetmodelsError(f"{term}: the end must be after the start")
-    return Outage(a, b)
+        raise NetmodelsError(f"{term}: the end must be after the start{reversed_hint}")
+    return a, b
+
+
+def _parse_outage(term: str, value: str) -> Outage:
+    return Outage(*_parse_interval(term, value, "outage", "an outage", "outage=10s..12s"))
+
+
+def _parse_contact(term: str, value: str) -> ContactWindow:
+    return ContactWindow(*_parse_interval(term, value, "contact", "a window", "contact=10s..40s",
+                                          " (reversed or empty window)"))
+
+
+def _parse_rendezvous(term: str, value: str) -> dict[str, Any]:
+    path, _, rest = value.partition(":node=")
+    if not path:
+        raise NetmodelsError(f"{term}: give a file of node,t_start_s,t_end_s rows")
+    table = load_contact_file(path)  # validate now: fail at load time, not mid-run
+    if not rest:
+        return {"rendezvous_path": path}
+    return {"rendezvous_path": path, "rendezvous_node": rest, "contacts": table.for_node(rest)}
 
 
 def _parse_pathloss(term: str, value: str) -> dict[str, Any]:
@@ -413,6 +487,8 @@ def _parse_keyed(term: str, key: str, value: str) -> dict[str, Any]:
         return {"trace_path": value}
     if key == "pathloss":
         return _parse_pathloss(term, value)
+    if key == "rendezvous":
+        return _parse_rendezvous(term, value)
     raise AssertionError(key)
 
 
@@ -437,6 +513,8 @@ def _parse_term(term: str, presets: PresetRegistry) -> tuple[str, dict[str, Any]
             raise NetmodelsError(f"{term}: unknown link term '{key}='{did_you_mean(key, _KEYED)}; "
                                  f"allowed: {', '.join(k + '=' for k in _KEYED)}")
         group = {"delay": "latency"}.get(key, key)
+        if key == "contact":
+            return "contact", {"contact": _parse_contact(term, value)}
         return ("outage" if key == "outage" else group), (
             {"outage": _parse_outage(term, value)} if key == "outage"
             else _parse_keyed(term, key, value))
@@ -456,7 +534,8 @@ def _parse_term(term: str, presets: PresetRegistry) -> tuple[str, dict[str, Any]
     raise NetmodelsError(
         f"{term}: unknown link term{hint}; "
         f"expected a rate (128kbps), a latency (50ms), 10ms-jitter, 1%-loss, ge-loss:p=..., "
-        f"queue=, mtu=, overhead=, reliable, trace=, outage=, reorder, pathloss=, or a preset "
+        f"queue=, mtu=, overhead=, reliable, trace=, outage=, reorder, pathloss=, contact=, "
+        f"rendezvous=, or a preset "
         f"({', '.join(presets.names())})")
 
 
@@ -473,6 +552,7 @@ def parse_link(text: str, presets: PresetRegistry | None = None) -> LinkSpec:
     base: LinkSpec | None = None
     changes: dict[str, Any] = {}
     outages: list[Outage] = []
+    contacts: list[ContactWindow] = []
     for raw in text.split(","):
         term = raw.strip()
         if not term:
@@ -483,7 +563,7 @@ def parse_link(text: str, presets: PresetRegistry | None = None) -> LinkSpec:
             if str(exc).startswith(term):
                 raise
             raise NetmodelsError(f"{term}: {exc}") from None
-        if group in seen and group != "outage":
+        if group in seen and group not in ("outage", "contact"):
             raise NetmodelsError(f"link spec {text!r}: '{term}' sets the {group} again "
                                  f"(already set by '{seen[group]}')")
         seen[group] = term
@@ -491,11 +571,18 @@ def parse_link(text: str, presets: PresetRegistry | None = None) -> LinkSpec:
             base = presets.get(values["preset"])
         elif group == "outage":
             outages.append(values["outage"])
+        elif group == "contact":
+            contacts.append(values["contact"])
         else:
             changes.update(values)
     spec = base or LinkSpec()
     if outages:
         changes["outages"] = tuple(outages)
+    if contacts:
+        if "rendezvous" in seen:
+            raise NetmodelsError(f"link spec {text!r}: give contact= windows or a rendezvous= "
+                                 f"file, not both")
+        changes["contacts"] = tuple(contacts)
     if "rate" in seen or "trace" in seen or "pathloss" in seen:  # a new capacity replaces the old
         changes = {"rate_bps": None, "trace_path": None, "pathloss": None, **changes}
     try:

@@ -27,6 +27,8 @@ from mrsim.config.schema import build, field_paths, set_dotted, to_dict
 from mrsim.errors import ConfigError, did_you_mean
 
 SEND_POLICIES = ("fifo", "drop-oldest", "latest-only")
+EXCHANGE_STRATEGIES = ("full", "two-stage", "adaptive")
+COMPRESSIONS = ("none", "lossless", "quantised")
 KEYFRAME_POLICIES = ("rate", "motion", "parallax")
 
 ALIASES: dict[str, str] = {
@@ -40,6 +42,8 @@ ALIASES: dict[str, str] = {
     "send_policy": "send.policy",
     "odometry": "odometry.preset",
     "appearance": "world.appearance",
+    "strategy": "exchange.strategy",
+    "compression": "exchange.compression",
 }
 
 
@@ -126,6 +130,12 @@ class ServerSpec:
     process_optimise_s: float = _f(0.05, min=0.0, doc="modelled time per optimisation")
     drain_s: float = _f(1.0, min=0.0, doc="after the last frame, how long messages in flight "
                         "may still arrive and be processed before the final optimisation")
+    verify_budget: int = _f(0, min=0, hash_omit_default=True,
+                            doc="loop-closure budget: at most this many candidate verifications "
+                                "(two-stage: requested) per verify_budget_period_s per robot "
+                                "pair; 0: no budget")
+    verify_budget_period_s: float = _f(10.0, gt=0.0, hash_omit_default=True,
+                                       doc="the budget's sliding window, server time")
 
 
 @dataclass(frozen=True)
@@ -137,6 +147,44 @@ class WorldSpec:
         from mrsim.data.synth.appearance import get_appearance
 
         get_appearance(self.appearance, f"{where}.appearance" if where else "appearance")
+
+
+@dataclass(frozen=True)
+class ExchangeSpec:
+    """What robots send the server, and how (issue 13). Every field stays out of the config
+    hash at its default, so runs made before the section existed keep their ids."""
+
+    strategy: str = _f("full", choices=EXCHANGE_STRATEGIES, hash_omit_default=True,
+                       doc="full: every keyframe whole; two-stage: a compact global signature "
+                           "first, the full keyframe only when the server requests it; "
+                           "adaptive: fewer features / keyframes when the link is slow")
+    compression: str = _f("none", choices=COMPRESSIONS, hash_omit_default=True,
+                          doc="none; lossless (zstd over byte-shuffled arrays); quantised "
+                              "(fixed-point keypoints and 3D points, then lossless)")
+    global_words: int = _f(64, min=1, hash_omit_default=True,
+                           doc="two-stage: BoW words (the heaviest) in a global signature")
+    keyframe_memory: int = _f(600, min=1, hash_omit_default=True,
+                              doc="two-stage: full keyframes a robot keeps to answer requests "
+                                  "(the newest; ~28 kB each with brief256)")
+    answer_backlog: int = _f(8, min=1, hash_omit_default=True,
+                             doc="two-stage: answers waiting beside the one on the wire (the "
+                                 "oldest is dropped beyond)")
+    request_per_kind: int = _f(1, min=1, hash_omit_default=True,
+                               doc="two-stage: candidates requested per query and loop kind "
+                                   "(intra, inter), best first (full verifies at most one loop "
+                                   "per kind too)")
+    pending_per_pair: int = _f(1, min=1, hash_omit_default=True,
+                               doc="two-stage: queries of one robot pair waiting for answers at "
+                                   "once; more candidates of the pair are not requested (the "
+                                   "request-answer loop clocks itself on the link)")
+    request_timeout_s: float = _f(10.0, gt=0.0, hash_omit_default=True,
+                                  doc="two-stage: the server verifies what has arrived this "
+                                      "long after its request and forgets the rest")
+    latency_target_s: float = _f(1.0, gt=0.0, hash_omit_default=True,
+                                 doc="adaptive: keep keyframe delivery latency under this")
+    min_feature_fraction: float = _f(0.25, gt=0.0, max=1.0, hash_omit_default=True,
+                                     doc="adaptive: fewest features sent, as a fraction of "
+                                         "features.window + features.extra")
 
 
 LEGACY_APPEARANCE = "easy"  # the world every run made before world.appearance existed
@@ -156,6 +204,7 @@ class Scenario:
     send: SendSpec = _f(SendSpec())
     server: ServerSpec = _f(ServerSpec())
     world: WorldSpec = _f(WorldSpec())
+    exchange: ExchangeSpec = _f(ExchangeSpec(), hash_omit_default=True)
     duration_s: float | None = _f(None, gt=0.0, doc="stop the simulation after this time")
     base_dir: str = field(default=".", repr=False, compare=False)
 
@@ -197,16 +246,40 @@ def _check_links(sc: Scenario) -> None:
     from netmodels import parse_link
     from netmodels.errors import NetmodelsError
 
-    checks = [("network.uplink", sc.network.uplink), ("network.downlink", sc.network.downlink)]
+    checks = [("network.uplink", sc.network.uplink,
+               [r.name for r in sc.robots if r.uplink is None]),
+              ("network.downlink", sc.network.downlink,
+               [r.name for r in sc.robots if r.downlink is None])]
     for i, r in enumerate(sc.robots):
-        checks += [(f"robots[{i}].uplink", r.uplink), (f"robots[{i}].downlink", r.downlink)]
-    for where, text in checks:
+        checks += [(f"robots[{i}].uplink", r.uplink, [r.name]),
+                   (f"robots[{i}].downlink", r.downlink, [r.name])]
+    for where, text, users in checks:
         if text is None:
             continue
         try:
-            parse_link(text)
+            spec = parse_link(text)
         except NetmodelsError as exc:
             raise ConfigError(f"{where}: {exc}") from None
+        if spec.rendezvous_path is not None:
+            _check_rendezvous(sc, where, spec.rendezvous_path, users)
+
+
+def _check_rendezvous(sc: Scenario, where: str, path: str, users: list[str]) -> None:
+    """Every robot of a rendezvous file is one of the scenario's, and every robot on the link
+    has windows in it (one line naming the file and the row)."""
+    from netmodels.contact import load_contact_file
+
+    table = load_contact_file(path)  # already parsed once: its format is valid
+    names = [r.name for r in sc.robots]
+    for node, row in sorted(table.first_row.items(), key=lambda x: x[1]):
+        if node not in names:
+            raise ConfigError(f"{where}: {path}: row {row}: unknown robot {node!r}"
+                              f"{did_you_mean(node, names)}; robots: {', '.join(names)}")
+    for name in users:
+        if name not in table.windows:
+            raise ConfigError(f"{where}: {path}: no contact windows for robot {name!r} (its "
+                              f"link would never be up); robots in the file: "
+                              f"{', '.join(sorted(table.windows))}")
 
 
 def _check_names(sc: Scenario) -> None:

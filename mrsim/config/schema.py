@@ -122,13 +122,19 @@ def to_dict(obj, *, for_hash: bool = False) -> Any:
             if not f.repr:
                 continue
             value = getattr(obj, f.name)
-            if for_hash and f.metadata.get("hash_omit_default") and value == f.default:
+            if for_hash and f.metadata.get("hash_omit_default") and value == _default(f):
                 continue
             out[f.name] = to_dict(value, for_hash=for_hash)
         return out
     if isinstance(obj, tuple):
         return [to_dict(v, for_hash=for_hash) for v in obj]
     return obj
+
+
+def _default(f: dataclasses.Field) -> Any:
+    if f.default_factory is not dataclasses.MISSING:  # e.g. a nested section
+        return f.default_factory()
+    return f.default
 
 
 def field_paths(cls, prefix: str = "") -> list[str]:

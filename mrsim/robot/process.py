@@ -1,8 +1,8 @@
 """The robot: a SimPy process replaying one sequence at its own timestamps.
 
 At every frame it steps its odometry and records its online pose (odometry corrected by the
-latest correction received on the downlink); at keyframes it packs a KeyframeMessage and offers it
-to its Sender.
+latest correction received on the downlink); at keyframes it packs a KeyframeMessage and hands it
+to its exchange strategy (``mrsim.robot.exchange``), which decides what goes on the uplink.
 """
 
 from __future__ import annotations
@@ -11,10 +11,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from mrsim.messages import CorrectionMessage, KeyframeMessage
-from mrsim.recorder import KeyframeRecord, MessageRecord, Recorder
+from mrsim.messages import CodecError, CorrectionMessage, KeyframeMessage, RequestMessage, decode
+from mrsim.recorder import KeyframeRecord, Recorder
 from mrsim.robot.features import FeatureStore, noisy_points3d
-from mrsim.robot.sender import Outgoing
 
 
 @dataclass
@@ -43,9 +42,10 @@ class RobotState:
         return self.start_offset_s + (self.t_data_s[pos] - self.t_data_s[0])
 
 
-def robot_process(env, state: RobotState, sender, features: FeatureStore, feature_spec,
+def robot_process(env, state: RobotState, exchange, features: FeatureStore, feature_spec,
                   descriptor_code: int, descriptor_bits: int, rng: np.random.Generator,
                   recorder: Recorder):
+    """``exchange`` (:mod:`mrsim.robot.exchange`) decides what each keyframe sends."""
     state.T_online_body = np.empty_like(state.T_odom_body)
     kf_positions = set(int(k) for k in state.keyframes)
     kf_id = 0
@@ -62,15 +62,12 @@ def robot_process(env, state: RobotState, sender, features: FeatureStore, featur
             state.robot_id, kf_id, int(round(state.t_data_s[pos] * 1e9)), state.T_odom_body[pos],
             f.keypoints_xy, pts, f.descriptors, descriptor_code, descriptor_bits,
         )
-        data = msg.encode()
-        rec = MessageRecord(state.name, "keyframe", kf_id, len(data), None, t_made_s=env.now)
-        recorder.messages.append(rec)
         gt = state.T_world_body_gt[pos][:3, 3]
         kf_rec = KeyframeRecord(state.name, kf_id, int(state.frame_index[pos]), float(env.now),
                                 gt_xyz=(float(gt[0]), float(gt[1]), float(gt[2])))
         recorder.keyframes.append(kf_rec)
         state.kf_frame_pos[kf_id] = pos
-        sender.offer(Outgoing(kf_id, data, rec, meta=kf_rec))
+        exchange.on_keyframe(msg, kf_rec)
         kf_id += 1
 
 
@@ -82,3 +79,24 @@ def apply_correction(state: RobotState, msg: CorrectionMessage) -> None:
     state.T_fix_odom = msg.T_map_odom
     state.map_id = msg.map_id
     state.corrections_applied += 1
+
+
+def handle_downlink(state: RobotState, exchange, data: bytes, recorder: Recorder,
+                    t_s: float) -> None:
+    """A downlink message reached the robot: a correction is applied, a request answered; bytes
+    that do not decode (or a message for another robot) are counted and dropped."""
+    try:
+        msg = decode(data)
+    except CodecError as exc:
+        recorder.robot_decode_errors += 1
+        recorder.log.append(f"{t_s:.3f}s: {state.name} rejected a downlink message: {exc}")
+        return
+    if getattr(msg, "robot_id", state.robot_id) != state.robot_id:
+        recorder.robot_decode_errors += 1
+        recorder.log.append(f"{t_s:.3f}s: {state.name} rejected a message for robot "
+                            f"{msg.robot_id}")
+        return
+    if isinstance(msg, CorrectionMessage):
+        apply_correction(state, msg)
+    elif isinstance(msg, RequestMessage):
+        exchange.on_request(msg.keyframe_ids)

@@ -34,7 +34,8 @@ class Sender:
     def __init__(self, env, link, policy: str, max_backlog: int,
                  on_delivered: Callable[[Outgoing, float], None],
                  on_lost: Callable[[Outgoing], None] | None = None,
-                 on_transmit: Callable[[Outgoing], None] | None = None):
+                 on_transmit: Callable[[Outgoing], None] | None = None,
+                 on_left_queue: Callable[[Outgoing, float], None] | None = None):
         self.env = env
         self.link = link
         self.policy = policy
@@ -42,6 +43,7 @@ class Sender:
         self.on_delivered = on_delivered
         self.on_lost = on_lost
         self.on_transmit = on_transmit
+        self.on_left_queue = on_left_queue  # queue state a real sender sees (socket drained)
         self.backlog: deque[Outgoing] = deque()
         self.on_wire: Outgoing | None = None
         self.dropped_by_sender = 0
@@ -66,9 +68,19 @@ class Sender:
             self.on_transmit(item)
         delivered_ev, left_queue_ev = self.link.send_message(item.msg_id, len(item.data), item)
         delivered_ev.callbacks.append(lambda ev, it=item: self._finished(it, ev.value))
+        if self.on_left_queue is not None:
+            left_queue_ev.callbacks.append(
+                lambda ev, it=item: self.on_left_queue(it, self.env.now))
         if self.policy != "fifo":
             self.on_wire = item
             left_queue_ev.callbacks.append(lambda ev, it=item: self._left_queue(it))
+
+    @property
+    def bytes_waiting(self) -> int:
+        """Bytes handed over but not yet out of the transmit queue, plus the backlog (what the
+        sender itself knows: its socket buffer and its own queue)."""
+        wire = len(self.on_wire.data) if self.on_wire is not None else 0
+        return wire + sum(len(it.data) for it in self.backlog)
 
     def _left_queue(self, item: Outgoing) -> None:
         if self.on_wire is item:

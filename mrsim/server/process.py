@@ -14,8 +14,16 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from mrsim.config.scenario import ServerSpec
-from mrsim.messages import CodecError, CorrectionMessage, KeyframeMessage, decode
+from mrsim.messages import (
+    CodecError,
+    CorrectionMessage,
+    GlobalMessage,
+    KeyframeMessage,
+    OdometryMessage,
+    decode,
+)
 from mrsim.recorder import LoopRecord, Recorder
+from mrsim.server.budget import VerifyBudget
 
 
 @dataclass
@@ -24,8 +32,9 @@ class ServerKeyframe:
     kf_id: int
     t_s: float  # when the server processed it
     T_odom_body: np.ndarray
-    msg: KeyframeMessage
-    bow: object
+    msg: object  # KeyframeMessage, GlobalMessage (two-stage) or OdometryMessage (pose only)
+    bow: object  # None for a pose-only keyframe
+    full: KeyframeMessage | None = None  # features + 3D, once the server has them
 
 
 @dataclass
@@ -34,6 +43,7 @@ class ServerState:
     first_kf: dict[int, int] = field(default_factory=dict)
     last_kf: dict[int, int] = field(default_factory=dict)
     corrections_sent: int = 0
+    late_keyframes: int = 0  # arrived after a newer keyframe of their robot: dropped
     optimisations: int = 0
 
 
@@ -44,7 +54,8 @@ class Server:
                  K: list[np.ndarray], binary: bool, descriptor_code: int, vocabulary,
                  recorder: Recorder, rng: np.random.Generator,
                  send_correction: Callable[[int, bytes, int], None],
-                 loop_truth: Callable[[int, int, int, int, np.ndarray], bool]):
+                 loop_truth: Callable[[int, int, int, int, np.ndarray], bool],
+                 exchange=None, send_request: Callable[[int, bytes, int], None] | None = None):
         from mrsim.server.bow import BowDatabase
         from mrsim.server.posegraph import MultiRobotPoseGraph
 
@@ -70,33 +81,76 @@ class Server:
         self._seq = 0
         self._graph_loops: list = []
         self._last_loop_t: dict[tuple[int, int], float] = {}  # (robot, other) -> data time
+        self._last_bow_kf: dict[int, int] = {}  # robot -> its newest keyframe with a BoW vector
+        self.budget = VerifyBudget(spec.verify_budget, spec.verify_budget_period_s)
+        self.two_stage = None
+        if exchange is not None and exchange.strategy == "two-stage":
+            from mrsim.server.two_stage import TwoStage
+
+            self.two_stage = TwoStage(self, exchange, send_request)
 
     # -- SimPy -------------------------------------------------------------------------------
     def process(self, inbox):
         self.inbox = inbox
         while True:
             data = yield inbox.get()
-            if self.spec.process_keyframe_s > 0:
-                yield self.env.timeout(self.spec.process_keyframe_s)
-            try:
-                msg = decode(data, {self.code: self.binary})
-            except CodecError as exc:
-                self.rec.decode_errors += 1
-                self.rec.log.append(f"{self.env.now:.3f}s: rejected message: {exc}")
-                continue
-            if not isinstance(msg, KeyframeMessage):
-                continue
-            if self.handle_keyframe(msg):
+            if self.two_stage is not None and self.two_stage.is_timer(data):
+                added = self.two_stage.expire(data)
+            else:
+                if self.spec.process_keyframe_s > 0:  # per message received
+                    yield self.env.timeout(self.spec.process_keyframe_s)
+                try:
+                    msg = decode(data, {self.code: self.binary})
+                except CodecError as exc:
+                    self.rec.decode_errors += 1
+                    self.rec.log.append(f"{self.env.now:.3f}s: rejected message: {exc}")
+                    continue
+                added = self.handle(msg)
+            if added:
                 if self.spec.process_optimise_s > 0:
                     yield self.env.timeout(self.spec.process_optimise_s)
                 self.optimise_and_correct()
 
     # -- algorithms ----------------------------------------------------------------------------
+    def handle(self, msg) -> bool:
+        """One decoded message; True when the graph gained an accepted loop. A keyframe older
+        than the robot's newest in the graph (or one it has) is counted and dropped: the pose
+        chain only grows forward."""
+        if isinstance(msg, KeyframeMessage) and self.two_stage is not None:
+            return self.two_stage.on_answer(msg)
+        if isinstance(msg, (KeyframeMessage, GlobalMessage, OdometryMessage)):
+            r, k = msg.robot_id, msg.keyframe_id
+            if k <= self.state.last_kf.get(r, -1):
+                self.state.late_keyframes += 1
+                return False
+        if isinstance(msg, KeyframeMessage):
+            return self.handle_keyframe(msg)
+        if isinstance(msg, GlobalMessage) and self.two_stage is not None:
+            return self.two_stage.on_global(msg)
+        if isinstance(msg, OdometryMessage):
+            self.add_pose(msg)
+        return False  # a correction or request sent to the server, or an unexpected kind
+
     def handle_keyframe(self, msg: KeyframeMessage) -> bool:
         """Add a keyframe, look for loops; True when the graph gained an accepted loop."""
+        kf, candidates, norm = self.admit(msg, self.vocab.transform(msg.descriptors), msg)
+        return self.verify_candidates(kf, candidates, norm)
+
+    def add_pose(self, msg) -> None:
+        """A keyframe known by its odometry pose alone: it joins the pose chain, not the
+        place-recognition database."""
         r, k = msg.robot_id, msg.keyframe_id
-        bow = self.vocab.transform(msg.descriptors)
-        kf = ServerKeyframe(r, k, self.env.now, msg.T_odom_body, msg, bow)
+        self.graph.add_keyframe(r, k, msg.T_odom_body)
+        self.state.first_kf.setdefault(r, k)
+        self.state.last_kf[r] = k
+        self.state.keyframes[(r, k)] = ServerKeyframe(r, k, self.env.now, msg.T_odom_body, msg,
+                                                      None)
+
+    def admit(self, msg, bow, full: KeyframeMessage | None):
+        """Add a keyframe to the graph and the database; its candidates (after the budget)
+        and the score normalisation."""
+        r, k = msg.robot_id, msg.keyframe_id
+        kf = ServerKeyframe(r, k, self.env.now, msg.T_odom_body, msg, bow, full)
         self.graph.add_keyframe(r, k, msg.T_odom_body)
         self.state.first_kf.setdefault(r, k)
         t_data = msg.t_ns * 1e-9
@@ -107,8 +161,9 @@ class Server:
             return other.robot == r and abs(other.msg.t_ns * 1e-9 - t_data) < gap_s
 
         # DBoW2's normalisation: scores relative to the score against the robot's previous keyframe
-        prev = self.state.keyframes.get((r, self.state.last_kf.get(r, -1)))
+        prev = self.state.keyframes.get((r, self._last_bow_kf.get(r, -1)))
         self.state.last_kf[r] = k
+        self._last_bow_kf[r] = k
         from mrsim.server.bow import l1_score
 
         norm = l1_score(bow, prev.bow) if prev is not None else 1.0
@@ -123,12 +178,23 @@ class Server:
                 exclude=lambda key: exclude(key) or self.state.keyframes[key].robot in cooling)
         self.db.add((r, k), bow)
         self.state.keyframes[(r, k)] = kf
+        return kf, candidates, norm
+
+    def verify_candidates(self, kf: ServerKeyframe, candidates, norm: float,
+                          charge: bool = True) -> bool:
+        """Verify candidates best first (at most one verified loop per kind); True when the
+        graph gained an accepted loop. Candidates whose features the server lacks are left out;
+        ``charge``: each verification counts against the budget (two-stage charges requests)."""
+        r, k = kf.robot, kf.kf_id
+        t_data = kf.msg.t_ns * 1e-9
         added = False
         kinds_done: set[str] = set()
         for key, score in candidates:
             cand = self.state.keyframes[key]
             kind = "intra" if cand.robot == r else "inter"
-            if kind in kinds_done:
+            if kind in kinds_done or cand.full is None:
+                continue
+            if charge and not self.budget.take(r, cand.robot, self.env.now):
                 continue
             res = self._verify(kf, cand)
             accepted = bool(res.accepted)
@@ -165,7 +231,7 @@ class Server:
     def _verify(self, query: ServerKeyframe, cand: ServerKeyframe):
         from mrsim.server.verify import KeyframeObs, verify_loop
 
-        q, c = query.msg, cand.msg
+        q, c = query.full, cand.full
         return verify_loop(
             KeyframeObs(q.keypoints_xy, q.descriptors, q.points3d_cam),
             KeyframeObs(c.keypoints_xy, c.descriptors, c.points3d_cam),
