@@ -3,8 +3,9 @@
 Two ways to give them in a link spec:
 
 * inline, one term per window: ``contact=10s..40s,contact=90s..120s``;
-* a file shared by several links, one row per window, ``node,t_start_s,t_end_s`` (a header
-  row naming those columns is allowed, ``#`` starts a comment): ``rendezvous=windows.csv``. A
+* a file shared by several links, one row per window, ``node,t_start_s,t_end_s`` (the first
+  row may name those columns, ``robot`` for ``node`` too; a row starting with ``#`` is a
+  comment): ``rendezvous=windows.csv``. A
   link reads the rows of its own node: ``LinkSpec.for_node(name)`` (a ``Link`` built from a spec
   whose file has not been resolved for a node is an error).
 
@@ -119,11 +120,13 @@ def load_contact_file(path: str | Path) -> ContactFile:
     except (OSError, UnicodeDecodeError) as exc:
         raise NetmodelsError(f"rendezvous={path}: cannot read: {exc}") from None
     rows: dict[str, list[tuple[int, ContactWindow]]] = {}
+    first = True
     for i, cells in enumerate(csv.reader(text.splitlines()), start=1):
         if not cells or not "".join(cells).strip() or cells[0].lstrip().startswith("#"):
             continue
         cells = [c.strip() for c in cells]
-        if i == 1 and tuple(HEADER_ALIASES.get(c, c) for c in cells) == HEADER:
+        header, first = first and tuple(HEADER_ALIASES.get(c, c) for c in cells) == HEADER, False
+        if header:  # the first row that is not a comment may name the columns
             continue
         if len(cells) != 3:
             raise NetmodelsError(f"{path}: row {i}: expected 3 columns (node,t_start_s,t_end_s), "

@@ -60,10 +60,10 @@ def _file(tmp_path, body: str):
 
 
 def test_rendezvous_file_per_node(tmp_path):
-    p = _file(tmp_path, "robot,t_start_s,t_end_s\nr1,5,6\nr1,1,2\n# comment\nr2,0,10\n")
+    p = _file(tmp_path, "# windows\nrobot,t_start_s,t_end_s\nr1,5,6\nr1,1,2\n# comment\nr2,0,10\n")
     table = load_contact_file(p)
     assert table.windows["r1"] == (ContactWindow(1, 2), ContactWindow(5, 6))
-    assert table.first_row == {"r1": 2, "r2": 5}
+    assert table.first_row == {"r1": 3, "r2": 6}
     spec = parse_link(f"unlimited,rendezvous={p}")
     with pytest.raises(NetmodelsError, match="for_node"):
         simulate_trace(spec, [(0.0, 10)])

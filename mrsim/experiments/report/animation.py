@@ -1,5 +1,7 @@
-"""An animated GIF of a run: robots moving (top view), their keyframe messages flying to the
-server, corrections flying back, lost messages, and loops as the server accepts them.
+"""An animated GIF of a run: robots moving (top view), their messages flying to the server
+(keyframes as dots, global signatures as triangles, odometry as small points), corrections
+(diamonds) and requests (grey squares) flying back, lost messages, and loops as the server
+accepts them.
 
 A message is drawn travelling from its sender to its receiver between sending and delivery;
 one faster than a frame is shown for one and a half frames, so that it stays visible.
@@ -18,6 +20,14 @@ import numpy as np
 from mrsim.experiments.report.data import RunData, accepted_loops
 from mrsim.experiments.report.figures import LOOP_STYLES, robot_colours
 from mrsim.experiments.store import atomic_path
+from mrsim.recorder import UPLINK_KINDS
+
+# message kind -> (marker, size, legend label); uplink kinds take their robot's colour
+KIND_MARKERS = {
+    "keyframe": ("o", 14, "keyframe"), "global": ("^", 12, "global signature"),
+    "odometry": (".", 10, "odometry"), "correction": ("D", 18, "correction"),
+    "request": ("s", 16, "request"),
+}
 
 LOST_SHOWN_S = 1.5  # how long a lost message's cross stays on screen (simulation seconds)
 
@@ -46,7 +56,7 @@ def flights(data: RunData, paths, server_xy: np.ndarray, min_flight_s: float):
     t0 = m["t_sent_s"].to_numpy(dtype=float)
     t1 = m["t_delivered_s"].to_numpy(dtype=float)
     delivered = np.isfinite(t1)
-    up = (m["kind"] == "keyframe").to_numpy()
+    up = m["kind"].isin(list(UPLINK_KINDS)).to_numpy()
     robot_xy = np.zeros((len(m), 2))
     for robot, path in paths.items():
         sel = (m["robot"] == robot).to_numpy()
@@ -56,7 +66,8 @@ def flights(data: RunData, paths, server_xy: np.ndarray, min_flight_s: float):
     end = np.where(up[:, None], server_xy, robot_xy)
     t1_shown = np.where(delivered, np.maximum(t1, t0 + min_flight_s), t0 + LOST_SHOWN_S)
     return {"t0": t0, "t1": t1_shown, "t_arrive": t1, "start": start, "end": end, "up": up,
-            "delivered": delivered, "robot": m["robot"].to_numpy()}
+            "delivered": delivered, "robot": m["robot"].to_numpy(),
+            "kind": m["kind"].astype(str).to_numpy()}
 
 
 def write_animation(data: RunData, path: str | Path, *, max_frames: int = 120, fps: int = 10,
@@ -102,9 +113,16 @@ def write_animation(data: RunData, path: str | Path, *, max_frames: int = 120, f
         trails[robot], = ax.plot([], [], color=colour[robot], linewidth=1.2, alpha=0.7)
         heads[robot], = ax.plot([], [], marker="o", markersize=8, color=colour[robot],
                                 linestyle="none", label=robot)
-    up_dots = ax.scatter([], [], s=14, zorder=6)
-    down_dots = ax.scatter([], [], s=18, marker="D", color="black", zorder=6,
-                           label="correction")
+    kinds_here = [k for k in KIND_MARKERS if k in set(fl["kind"])]
+    dots = {}
+    for kind in kinds_here:
+        marker, size_pt, label = KIND_MARKERS[kind]
+        colour_kw = {} if kind in UPLINK_KINDS else {
+            "color": "black" if kind == "correction" else "0.55"}
+        dots[kind] = ax.scatter([], [], s=size_pt, marker=marker, zorder=6, **colour_kw,
+                                label=None if kind in UPLINK_KINDS else label)
+        if kind in UPLINK_KINDS:  # legend entry in a neutral colour
+            ax.scatter([], [], s=size_pt, marker=marker, color="0.35", label=label)
     lost = ax.scatter([], [], s=40, marker="x", color="#d62728", zorder=7, label="lost message")
     loop_lines = LineCollection([], zorder=5)
     ax.add_collection(loop_lines)
@@ -130,11 +148,11 @@ def write_animation(data: RunData, path: str | Path, *, max_frames: int = 120, f
         frac = np.clip((t - fl["t0"]) / np.maximum(fl["t1"] - fl["t0"], 1e-9), 0, 1)[:, None]
         xy = fl["start"] + frac * (fl["end"] - fl["start"])
         flying = live & fl["delivered"]
-        sel_up = flying & fl["up"]
-        up_dots.set_offsets(xy[sel_up] if sel_up.any() else empty)
-        up_dots.set_color([colour[r] for r in fl["robot"][sel_up]])
-        sel_down = flying & ~fl["up"]
-        down_dots.set_offsets(xy[sel_down] if sel_down.any() else empty)
+        for kind, art in dots.items():
+            sel = flying & (fl["kind"] == kind)
+            art.set_offsets(xy[sel] if sel.any() else empty)
+            if kind in UPLINK_KINDS:
+                art.set_color([colour[r] for r in fl["robot"][sel]])
         sel_lost = live & ~fl["delivered"]
         lost.set_offsets(fl["start"][sel_lost] if sel_lost.any() else empty)
         if loops is not None:
@@ -144,10 +162,11 @@ def write_animation(data: RunData, path: str | Path, *, max_frames: int = 120, f
             kinds = ["false" if not int(v) else k for k, v in zip(now["kind"], now["true_loop"])]
             loop_lines.set_color([LOOP_STYLES.get(k, LOOP_STYLES["intra"])[1] for k in kinds])
             loop_lines.set_linewidth([LOOP_STYLES.get(k, LOOP_STYLES["intra"])[2] for k in kinds])
-        delivered = int((fl["delivered"] & fl["up"] & (fl["t_arrive"] <= t)).sum())
+        delivered = int((fl["delivered"] & (fl["kind"] == "keyframe")
+                         & (fl["t_arrive"] <= t)).sum())
         clock.set_text(f"t = {t:5.1f} s   keyframes delivered: {delivered}")
 
-    moving = [*trails.values(), loop_lines, up_dots, down_dots, lost, *heads.values(), clock]
+    moving = [*trails.values(), loop_lines, *dots.values(), lost, *heads.values(), clock]
     for artist in moving:
         artist.set_animated(True)
     canvas = fig.canvas
@@ -163,7 +182,8 @@ def write_animation(data: RunData, path: str | Path, *, max_frames: int = 120, f
         size = canvas.get_width_height()
         return Image.frombuffer("RGBA", size, canvas.buffer_rgba()).convert("RGB")
 
-    palette = _Palette(render(len(times) - 1), [*colour.values(), "#d62728", "black", "white"]
+    palette = _Palette(render(len(times) - 1), [*colour.values(), "#d62728", "black", "white",
+                                                 "0.55", "0.35"]
                        + [c for _, c, _, _ in LOOP_STYLES.values()])
     frames = [palette(render(i)) for i in range(len(times))]
     plt.close(fig)

@@ -116,12 +116,13 @@ def accepted_loops(data: RunData):
     return loops
 
 
-def keyframe_latency_s(data: RunData):
-    """Delivered keyframe messages with ``latency_s`` from keyframe creation to delivery."""
+def keyframe_latency_s(data: RunData, kind: str = "keyframe"):
+    """Delivered messages of ``kind`` (keyframe or global) with ``latency_s`` from keyframe
+    creation to delivery."""
     m = data.messages
     if m is None:
         return None
-    m = m[(m["kind"] == "keyframe") & m["t_delivered_s"].notna()].copy()
+    m = m[(m["kind"] == kind) & m["t_delivered_s"].notna()].copy()
     start = m["t_sent_s"].astype(float)
     if data.keyframes is not None:
         made = {(str(r), int(k)): t for r, k, t in
@@ -148,3 +149,18 @@ def binned_rates(timeline, bin_s: float):
             rec[col.replace("_bytes", "_kbps")] = np.diff(cum) * 8 / 1000 / bin_s
         rows.append(pd.DataFrame(rec))
     return pd.concat(rows, ignore_index=True) if rows else None
+
+
+def kind_table(summary: dict) -> tuple[list[str], list[list]]:
+    """Per robot and message kind: messages made / sent / delivered and kB sent (kinds that no
+    robot used are left out)."""
+    robots = summary.get("robots", [])
+    kinds = [k for k in ("keyframe", "global", "odometry", "request", "correction")
+             if any((r.get("messages_by_kind") or {}).get(k, {}).get("made") for r in robots)]
+    rows = []
+    for r in robots:
+        for k in kinds:
+            c = (r.get("messages_by_kind") or {}).get(k, {})
+            rows.append([r.get("name", "?"), k, c.get("made", 0), c.get("sent", 0),
+                         c.get("delivered", 0), (r.get("bytes_by_kind") or {}).get(k, 0) / 1000])
+    return ["robot", "kind", "made", "sent", "delivered", "kB sent"], rows

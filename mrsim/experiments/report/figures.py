@@ -127,34 +127,39 @@ def latency_figure(data: RunData):
     """Histogram of keyframe delivery latency per robot, with the messages that never arrived."""
     import matplotlib.pyplot as plt
 
-    lat = keyframe_latency_s(data)
-    if lat is None or lat.empty:
+    panels = [(k, lat) for k in ("global", "keyframe")
+              if (lat := keyframe_latency_s(data, k)) is not None and not lat.empty]
+    if not panels:
         return None
     colour = robot_colours(data.robots)
-    values = lat["latency_s"].to_numpy(dtype=float)
-    hi = float(np.nanmax(values)) if len(values) else 1.0
-    bins = np.linspace(0.0, hi * 1.02 if hi > 0 else 1.0, 40)
-    counts = _outcomes(data)
     with plt.rc_context(STYLE):
-        fig, ax = plt.subplots(figsize=(7.5, 3.6))
-        for robot in data.robots:
-            v = lat.loc[lat["robot"] == robot, "latency_s"]
-            if len(v):
-                ax.hist(v, bins=bins, histtype="step", linewidth=1.6, color=colour.get(robot),
-                        label=f"{robot} ({len(v)} delivered)")
-        ax.set_xlabel("keyframe delivery latency, creation to arrival (s)")
-        ax.set_ylabel("keyframes")
-        ax.set_title("Keyframe latency" + (f" — not delivered: {counts}" if counts else ""))
-        ax.legend(frameon=False)
+        fig, axes = plt.subplots(len(panels), 1, figsize=(7.5, 0.4 + 3.2 * len(panels)),
+                                 squeeze=False)
+        for ax, (kind, lat) in zip(axes[:, 0], panels):
+            values = lat["latency_s"].to_numpy(dtype=float)
+            hi = float(np.nanmax(values)) if len(values) else 1.0
+            bins = np.linspace(0.0, hi * 1.02 if hi > 0 else 1.0, 40)
+            counts = _outcomes(data, kind)
+            for robot in data.robots:
+                v = lat.loc[lat["robot"] == robot, "latency_s"]
+                if len(v):
+                    ax.hist(v, bins=bins, histtype="step", linewidth=1.6,
+                            color=colour.get(robot), label=f"{robot} ({len(v)} delivered)")
+            name = "global signature" if kind == "global" else "keyframe"
+            ax.set_xlabel(f"{name} delivery latency, keyframe creation to arrival (s)")
+            ax.set_ylabel(f"{name}s")
+            ax.set_title(f"{name.capitalize()} latency"
+                         + (f" — not delivered: {counts}" if counts else ""))
+            ax.legend(frameon=False)
         fig.tight_layout()
     return fig
 
 
-def _outcomes(data: RunData) -> str:
+def _outcomes(data: RunData, kind: str = "keyframe") -> str:
     m = data.messages
     if m is None or "outcome" not in m:
         return ""
-    kf = m[m["kind"] == "keyframe"]
+    kf = m[m["kind"] == kind]
     counts = kf["outcome"].value_counts()
     parts = [f"{int(n)} {name}" for name, n in counts.items() if name != "delivered"]
     return ", ".join(parts)

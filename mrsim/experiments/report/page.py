@@ -44,7 +44,9 @@ SECTIONS = {
     "animation": (
         "The run, animated",
         ("Robots move along their ground truth; each dot is a keyframe message on its way to the "
-         "server, black diamonds are corrections coming back, red crosses lost messages. A slow "
+         "server (triangles: two-stage global signatures; small points: odometry poses), black "
+         "diamonds are corrections coming back, grey squares requests for keyframes, red "
+         "crosses lost messages. A slow "
          "link keeps dots in the air for longer, and with a latest-only send policy some "
          "keyframes are never sent at all."),
     ),
@@ -83,12 +85,21 @@ def summary_tables(summary: Mapping) -> str:
              ("loops_accepted", "loops_true", "loops_false", "loops_rejected") if k in summary]
     robots = [[r.get("name", "?")] + [fmt(r.get(k), d) if d else fmt(r.get(k)) for k, _, d in
                                       ROBOT_COLUMNS] for r in summary.get("robots", [])]
+    from mrsim.experiments.report.data import kind_table
+
+    header, kind_rows = kind_table(dict(summary))
+    kinds = [[str(c) if i < 2 else fmt(c, 1) if isinstance(c, float) else str(c)
+              for i, c in enumerate(row)] for row in kind_rows]
     return (
         "<h3>Merged map (one alignment for all robots)</h3>"
         + _table(["ATE RMSE", "m", "cm"], joint)
         + (_table(["loops", "count"], loops) if loops else "")
         + "<h3>Per robot</h3>"
         + _table(["robot"] + [h for _, h, _ in ROBOT_COLUMNS], robots)
+        + ("<h3>Messages by kind</h3><p>keyframe: features + 3D (two-stage: an answer to a "
+           "request); global: a two-stage place-recognition signature; odometry: a pose alone; "
+           "request and correction: from the server.</p>" + _table(header, kinds)
+           if kinds else "")
     )
 
 
@@ -100,6 +111,9 @@ def meta_line(summary: Mapping) -> str:
         f"uplink <b>{html.escape(link_text or '?')}</b>",
         f"keyframes {fmt(summary.get('keyframe_rate_hz'), 1)} Hz",
         f"send policy {html.escape(str(summary.get('send_policy', '?')))}",
+        *([f"exchange <b>{html.escape(str(ex.get('strategy')))}</b>, compression "
+           f"{html.escape(str(ex.get('compression')))}"]
+          if isinstance(ex := summary.get("exchange"), Mapping) else []),
         f"seed {html.escape(str(summary.get('seed', '?')))}",
         f"{html.escape(str(summary.get('dataset_source', '?')))} data",
         f"{fmt(summary.get('sim_duration_s'), 1)} s simulated in {fmt(summary.get('wall_s'), 1)} s",
