@@ -185,3 +185,67 @@ def test_tiny_scenario_loads_with_exchange_overrides():
     tiny = Path(__file__).resolve().parents[2] / "scenarios" / "tiny.yaml"
     sc = load_scenario(tiny, {"strategy": "adaptive", "exchange.latency_target_s": 0.5})
     assert sc.exchange.strategy == "adaptive" and sc.exchange.latency_target_s == 0.5
+
+
+# -- server side -------------------------------------------------------------------------------
+
+def _server(strategy: str = "two-stage"):
+    import simpy
+
+    from mrsim.config.scenario import ServerSpec
+    from mrsim.server.process import Server
+    from mrsim.server.vocab_build import load_vocabulary
+
+    env = simpy.Environment()
+    rec = Recorder()
+    requests: list = []
+    K = np.array([[458.0, 0, 367], [0, 457, 248], [0, 0, 1]])
+    srv = Server(env, ServerSpec(), ["r1", "r2"], [np.eye(4)] * 2, [K] * 2, True, 2,
+                 load_vocabulary("brief256"), rec, np.random.default_rng(0),
+                 lambda r, d, s: None, lambda *a: True,
+                 exchange=ExchangeSpec(strategy=strategy),
+                 send_request=lambda r, d, s: requests.append((r, d)))
+    inbox = simpy.Store(env)
+    env.process(srv.process(inbox))
+    return env, srv, inbox, rec, requests
+
+
+def test_server_counts_and_drops_corrupted_answers_and_globals():
+    from mrsim.messages import GlobalMessage
+
+    env, srv, inbox, rec, _ = _server()
+    g = GlobalMessage(0, 0, 0, np.eye(4), np.array([1, 2]), np.array([0.5, 0.5])).encode()
+    answer = bytearray(_kf(0).encode("lossless"))
+    answer[40] ^= 0xFF
+    for data in (bytes(answer), g[:-1], b"MRKF" + bytes(10)):
+        inbox.put(data)
+    inbox.put(g)
+    env.run(until=1.0)
+    assert rec.decode_errors == 3 and len(rec.log) == 3
+    assert (0, 0) in srv.state.keyframes  # the intact global was taken
+
+
+def test_server_requests_candidates_and_verifies_when_answers_arrive():
+    from mrsim.messages import GlobalMessage, RequestMessage, decode
+
+    env, srv, inbox, rec, requests = _server()
+    kf_a, kf_b = _kf(1), _kf(1)  # the same place seen by both robots
+    bow = srv.vocab.transform(kf_a.descriptors)
+    ids, w = top_words(bow, 64)
+    inbox.put(GlobalMessage(0, 0, 0, np.eye(4), ids, w).encode())
+    env.run(until=0.5)
+    assert not requests  # nothing to compare with yet
+    inbox.put(GlobalMessage(1, 0, 0, np.eye(4), ids, w).encode())
+    env.run(until=1.0)
+    asked = sorted((r, decode(d).keyframe_ids) for r, d in requests)
+    assert asked == [(0, (0,)), (1, (0,))]  # the query's own keyframe and the candidate's
+    assert all(isinstance(decode(d), RequestMessage) for _, d in requests)
+    inbox.put(KeyframeMessage(0, 0, 0, np.eye(4), kf_a.keypoints_xy, kf_a.points3d_cam,
+                              kf_a.descriptors, 2, 256).encode())
+    inbox.put(KeyframeMessage(1, 0, 0, np.eye(4), kf_b.keypoints_xy, kf_b.points3d_cam,
+                              kf_b.descriptors, 2, 256).encode())
+    env.run(until=2.0)
+    assert srv.two_stage.answers == 2
+    assert len(rec.loops) == 1 and rec.loops[0].kind == "inter"  # verified once both arrived
+    env.run(until=20.0)  # its timer fires after it was resolved: nothing happens
+    assert srv.two_stage.queries_expired == 0 and len(rec.loops) == 1
