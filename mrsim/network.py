@@ -60,8 +60,9 @@ class LinkFactory:
 class MediumUplink:
     """A robot's round-robin uplink seen as one link (``stats``, ``queue_bytes``)."""
 
-    def __init__(self, medium):
+    def __init__(self, medium, streams=("global", "answer")):
         self.medium = medium
+        self.streams = [medium.link(name) for name in streams]
 
     @property
     def stats(self):
@@ -69,7 +70,7 @@ class MediumUplink:
 
     @property
     def queue_bytes(self) -> int:
-        return int(self.medium.stats.queue_bytes)
+        return sum(link.queue_bytes for link in self.streams)
 
 
 def robot_spec(text: str, robot: str):

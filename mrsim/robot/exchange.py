@@ -118,6 +118,7 @@ class AdaptiveExchange(FullExchange):
         self.skipped = 0
         self._handed: dict[int, float] = {}
         self._poses: deque = deque()  # (kf id, odometry bytes) of skipped keyframes, to send
+        self._in_queue_bytes = 0
 
     def stats(self) -> dict:
         f = self.fractions
@@ -134,9 +135,17 @@ class AdaptiveExchange(FullExchange):
             k, data = self._poses.popleft()
             self._offer(self.odometry_sender, "odometry", k, data)
         self._handed[id(item)] = self.env.now
+        self._in_queue_bytes += len(item.data)
 
     def left_queue(self, item, t_s: float) -> None:
+        self._in_queue_bytes -= len(item.data)
         self.control.on_left_queue(len(item.data), self._handed.pop(id(item), t_s), t_s)
+
+    @property
+    def waiting_bytes(self) -> int:
+        """What the robot has not got out of its transmit queue yet: handed to the link and
+        still queued there (any send policy), plus its own backlog."""
+        return self._in_queue_bytes + sum(len(it.data) for it in self.sender.backlog)
 
     def delivered(self, item, t_s: float) -> None:
         self.control.on_delivered(t_s - item.record.t_made_s)
@@ -144,7 +153,7 @@ class AdaptiveExchange(FullExchange):
     def on_keyframe(self, msg: KeyframeMessage, kf_rec) -> None:
         full = msg.encode(self.compression)
         empty = _subset(msg, 0.0).encode(self.compression)
-        plan = self.control.plan(self.env.now, len(full), len(empty), self.sender.bytes_waiting)
+        plan = self.control.plan(self.env.now, len(full), len(empty), self.waiting_bytes)
         if not plan.send:
             self.skipped += 1
             odo = OdometryMessage(msg.robot_id, msg.keyframe_id, msg.t_ns, msg.T_odom_body)

@@ -75,13 +75,6 @@ class Sender:
             self.on_wire = item
             left_queue_ev.callbacks.append(lambda ev, it=item: self._left_queue(it))
 
-    @property
-    def bytes_waiting(self) -> int:
-        """Bytes handed over but not yet out of the transmit queue, plus the backlog (what the
-        sender itself knows: its socket buffer and its own queue)."""
-        wire = len(self.on_wire.data) if self.on_wire is not None else 0
-        return wire + sum(len(it.data) for it in self.backlog)
-
     def _left_queue(self, item: Outgoing) -> None:
         if self.on_wire is item:
             self.on_wire = None
