@@ -22,6 +22,10 @@ def add_parser(subparsers) -> None:
                         help="run on a Dask distributed cluster, e.g. tcp://10.0.0.5:8786 "
                              "(schemes: tcp, tls, ucx, ws, wss, inproc); every worker needs "
                              "the same mrsim code, data and weights (experiments/README.md)")
+    parser.add_argument("--scheduler-wait", type=float, default=60.0, metavar="SECONDS",
+                        help="with --scheduler: how long to wait for a lost scheduler to come "
+                             "back with workers before stopping (default 60; the finished runs "
+                             "are kept and the same command finishes the rest)")
     parser.add_argument("--force", action="store_true",
                         help="use DIR even if it holds a different sweep (its finished runs "
                              "that this sweep also has are reused)")
@@ -40,6 +44,9 @@ def _sweep(args: argparse.Namespace) -> int:
         from mrsim.experiments.dask_backend import check_scheduler_address
 
         check_scheduler_address(args.scheduler)
+    if not args.scheduler_wait > 0:
+        raise ConfigError(f"--scheduler-wait: {args.scheduler_wait:g} must be a positive number "
+                          "of seconds")
     plan = plan_sweep(load_sweep(args.sweep))
     if plan.duplicates:
         print(f"sweep: {plan.duplicates} points resolve to a configuration already in the sweep; "
@@ -49,7 +56,7 @@ def _sweep(args: argparse.Namespace) -> int:
     from mrsim.experiments.executor import run_sweep
 
     report = run_sweep(plan, args.out, workers=args.workers, scheduler=args.scheduler,
-                       force=args.force)
+                       force=args.force, scheduler_wait_s=args.scheduler_wait)
     again = f" ({report.stale} of them again: assets changed)" if report.stale else ""
     print(f"sweep {plan.spec.name}: {report.total} runs — {report.finished} finished now{again}, "
           f"{report.skipped} already finished, {len(report.failed)} failed "

@@ -75,6 +75,18 @@ def test_the_cli_refuses_a_bad_address_before_writing_anything(tmp_path, capsys)
     assert not (tmp_path / "out").exists()
 
 
+@pytest.mark.parametrize("wait", ["0", "-5", "nan"])
+def test_the_cli_refuses_a_scheduler_wait_that_is_not_positive(tmp_path, capsys, wait):
+    from mrsim.cli import main
+
+    sweep = write_sweep(tmp_path / "def", GRID)
+    assert main(["sweep", str(sweep), "--out", str(tmp_path / "out"),
+                 "--scheduler", "tcp://127.0.0.1:8786", "--scheduler-wait", wait]) == 1
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "--scheduler-wait:" in err and "positive number" in err
+    assert not (tmp_path / "out").exists()
+
+
 def test_an_unreachable_scheduler_is_one_line_from_the_cli_within_10_s(tmp_path, capsys):
     from mrsim.cli import main
 
