@@ -239,6 +239,7 @@ def drive(backend, tasks: Iterable[RunTask], group_of: Callable[[RunTask], Any])
     A group's first task runs before the rest of its group (it fills the caches they read).
     When a worker dies, the tasks that were in flight with it are retried one at a time
     ("suspects"): a task that kills its worker while running alone is the culprit and fails.
+    A task the backend lost (:class:`Lost`) goes back to the front of the queue.
     """
     pending = collections.deque(tasks)
     suspects: collections.deque[RunTask] = collections.deque()
