@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 from pathlib import Path
 
@@ -119,6 +120,7 @@ def pareto_figure(rows, path: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     from matplotlib.lines import Line2D
+    from matplotlib.ticker import FuncFormatter
 
     colours = {"full": "#1f77b4", "two-stage": "#d6007e", "adaptive": "#2ca02c"}
     markers = {"none": "o", "lossless": "s", "quantised": "^"}
@@ -131,6 +133,10 @@ def pareto_figure(rows, path: Path) -> None:
                        marker=markers.get(r["compression"], "x"), alpha=0.85,
                        edgecolor="black", linewidth=0.4)
         ax.set_xscale("log")
+        ax.xaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
+        ax.xaxis.set_minor_formatter(FuncFormatter(  # 2, 3, 5 of each decade only
+            lambda v, _: f"{v:g}" if v > 0 and round(v / 10 ** math.floor(math.log10(v))) in
+            (2, 3, 5) else ""))
         ax.set_xlabel("uplink bytes sent per robot (MB, log)")
         ax.set_ylabel(f"{title} (m)")
         ax.set_title(title)
@@ -139,7 +145,9 @@ def pareto_figure(rows, path: Path) -> None:
                for s, c in colours.items()]
     handles += [Line2D([], [], color="0.4", marker=m, linestyle="none", label=f"compression {c}")
                 for c, m in markers.items()]
-    fig.legend(handles=handles, loc="lower center", ncol=6, frameon=False)
+    fig.legend(handles=handles, loc="lower center", ncol=6, frameon=False,
+               title="one marker per run; identical runs overlap (adaptive = full where the "
+                     "link never slows it)", title_fontsize=8)
     fig.tight_layout(rect=(0, 0.08, 1, 1))
     fig.savefig(path, dpi=110)
     plt.close(fig)
