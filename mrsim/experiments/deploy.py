@@ -48,6 +48,7 @@ class LocalDeployment:
         self.workers: list[subprocess.Popen] = []
         self._started: list[subprocess.Popen] = []
         self._descendants: dict[int, set[int]] = {}  # group leader pid -> pids seen under it
+        self._nworkers: dict[int, int] = {}  # `dask worker` pid -> its --nworkers
 
     # --- starting -----------------------------------------------------------------------
 
@@ -96,11 +97,11 @@ class LocalDeployment:
             [*dask_command("worker"), self.address, "--nworkers", str(nworkers), "--nthreads",
              str(nthreads), "--no-dashboard", "--local-directory", str(scratch),
              "--host", "127.0.0.1"], f"{name}.log", env)
-        proc.nworkers = nworkers  # type: ignore[attr-defined]
+        self._nworkers[proc.pid] = nworkers
         self.workers.append(proc)
         if wait_s is not None:
-            self.wait_for_workers(sum(p.nworkers for p in self.workers if p.poll() is None),
-                                  wait_s)
+            self.wait_for_workers(
+                sum(self._nworkers[p.pid] for p in self.workers if p.poll() is None), wait_s)
         return proc
 
     def wait_for_workers(self, n: int, timeout_s: float = 120.0) -> None:
