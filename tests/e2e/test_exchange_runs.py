@@ -46,6 +46,7 @@ def runs(tmp_path_factory):
         "quantised-unlimited": _run(tmp / "quantised_u", "compression=quantised"),
         "rendezvous": _run(tmp / "rdv", f"link=unlimited,rendezvous={windows}",
                            "send.policy=drop-oldest", "send.max_backlog=100"),
+        "budget": _run(tmp / "budget", "server.verify_budget=1", "server.verify_budget_period_s=4"),
         "_windows": {"r1": [(0, 1), (4, 5)], "r2": [(2, 3)]},
     }
 
@@ -139,3 +140,17 @@ def test_bad_rendezvous_file_is_one_line_naming_file_and_row(tmp_path):
     assert p.returncode == 1
     lines = p.stderr.strip().splitlines()
     assert len(lines) == 1 and str(bad) in lines[0] and "row 4" in lines[0], p.stderr
+
+
+def test_loop_closure_budget_caps_verifications_per_pair_and_period(runs):
+    free, capped = runs["none-unlimited"], runs["budget"]
+    with open(capped["_out"] / "loops.csv") as f:
+        verified = list(csv.DictReader(f))
+    pairs: dict = {}
+    for lp in verified:
+        key = tuple(sorted((lp["robot_a"], lp["robot_b"])))
+        pairs.setdefault(key, []).append(float(lp["t_s"]))
+    for times in pairs.values():  # at most one verification in any 4 s
+        assert all(b - a >= 4.0 - 1e-9 for a, b in zip(times, times[1:])), times
+    assert capped["exchange"]["verifications_refused_by_budget"] > 0
+    assert len(verified) < free["loops_accepted"] + free["loops_rejected"]
