@@ -3,7 +3,9 @@ multi-robot pose graph and sends corrections back.
 
 Processing time is modelled (``server.process_keyframe_s`` per keyframe, ``process_optimise_s``
 per optimisation), not measured, so runs are deterministic. The algorithms live in pure modules
-(``bow``, ``verify``, ``posegraph``, ``pcm``); this module only sequences them.
+(``bow``, ``verify``, ``posegraph``, ``pcm``); this module only sequences them. The two-stage
+exchange's requests and answers are ``mrsim.server.two_stage``; the loop-closure budget
+``mrsim.server.budget``.
 """
 
 from __future__ import annotations
@@ -147,8 +149,8 @@ class Server:
                                                       None)
 
     def admit(self, msg, bow, full: KeyframeMessage | None):
-        """Add a keyframe to the graph and the database; its candidates (after the budget)
-        and the score normalisation."""
+        """Add a keyframe (full, or a two-stage global) to the graph and the database; its
+        place-recognition candidates and the score normalisation."""
         r, k = msg.robot_id, msg.keyframe_id
         kf = ServerKeyframe(r, k, self.env.now, msg.T_odom_body, msg, bow, full)
         self.graph.add_keyframe(r, k, msg.T_odom_body)
