@@ -348,6 +348,7 @@ def run_sweep(
 
         check_scheduler_address(scheduler)  # before anything is written
     t0 = time.perf_counter()
+    project_version.cache_clear()  # the code as it is now (workers keep what they loaded)
     project = project_version()
     store = RunStore(out_dir)
     store.root.mkdir(parents=True, exist_ok=True)

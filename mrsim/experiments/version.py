@@ -7,6 +7,10 @@ version exactly when their Python code is the same, committed or not, whatever g
 data files a run reads (vocabularies, weights) have digests of their own (the run store's
 ``assets``). ``run.json`` records it as ``project``, and a sweep's workers refuse to run when
 theirs differs from the client's.
+
+A worker computes it once, when it first runs a task (the code it then loads); the client
+computes it again at the start of every sweep. So editing the code under running workers, or
+updating a node's checkout without restarting its workers, fails their runs with one line.
 """
 
 from __future__ import annotations
@@ -42,7 +46,8 @@ def source_digest(roots: list[Path]) -> str:
 
 @functools.lru_cache(maxsize=1)
 def project_version() -> str:
-    """This process's project version (computed once: the code it has loaded)."""
+    """This process's project version (computed once; ``project_version.cache_clear()``
+    makes the next call read the code again)."""
     from mrsim import __version__
 
     return f"{__version__}+src.{source_digest(package_roots())[:12]}"

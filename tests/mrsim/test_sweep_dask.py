@@ -22,6 +22,7 @@ from mrsim.experiments.sweep import load_sweep, plan_sweep
 from mrsim.experiments.version import package_roots, project_version, source_digest
 from tests.mrsim.test_sweep_support import (  # noqa: F401 - fixture
     _links_checked_only_when_netmodels_exists,
+    assert_same_run_files,
     fake_runner,
     write_sweep,
 )
@@ -87,14 +88,17 @@ def test_the_cli_refuses_a_scheduler_wait_that_is_not_positive(tmp_path, capsys,
     assert not (tmp_path / "out").exists()
 
 
-def test_an_unreachable_scheduler_is_one_line_from_the_cli_within_10_s(tmp_path, capsys):
+def test_an_unreachable_scheduler_is_one_line_from_the_cli_within_seconds(tmp_path, capsys):
+    """The connection attempt gives up after 5 s; the rest is planning and importing Dask
+    (5.1 s in all measured here with Dask already imported, 10.1 s once at load average 25
+    on 2 cores: the bound leaves room for that)."""
     from mrsim.cli import main
 
     sweep = write_sweep(tmp_path / "def", GRID)
     t0 = time.monotonic()
     assert main(["sweep", str(sweep), "--out", str(tmp_path / "out"),
                  "--scheduler", "tcp://127.0.0.1:9"]) == 1
-    assert time.monotonic() - t0 < 10
+    assert time.monotonic() - t0 < 20
     err = capsys.readouterr().err
     assert err.count("\n") == 1
     assert err.startswith("mrsim: error: --scheduler tcp://127.0.0.1:9: cannot reach a Dask "
@@ -247,28 +251,6 @@ def test_mrsim_run_in_a_daemonic_process_gives_the_same_files_as_with_a_pool(tmp
     assert (parent.recv() if parent.poll(300) else "no answer") == "ok"
     proc.join(30)
     assert_same_run_files(tmp_path / "pool", tmp_path / "daemon")
-
-
-def assert_same_run_files(a: Path, b: Path) -> None:
-    """Every file of two run folders byte-identical, but wall times (summary.json's wall_s)
-    and where it ran: a sweep's run.json (host, pid, wall_s) has its own keys compared."""
-    import re
-
-    names = sorted(p.relative_to(a).as_posix() for p in a.rglob("*") if p.is_file())
-    assert names == sorted(p.relative_to(b).as_posix() for p in b.rglob("*") if p.is_file())
-    assert "summary.json" in names
-    if "run.json" in names:
-        names.remove("run.json")
-        x, y = (json.loads((d / "run.json").read_text()) for d in (a, b))
-        for key in ("run", "point", "label", "scenario", "assets", "project"):
-            assert x[key] == y[key], key
-    for name in names:
-        x, y = (a / name).read_bytes(), (b / name).read_bytes()
-        if name.endswith("summary.json"):
-            wall = re.compile(rb'"wall_s": [0-9.eE+-]+')
-            assert len(wall.findall(x)) == 1
-            x, y = wall.sub(b'"wall_s": 0', x), wall.sub(b'"wall_s": 0', y)
-        assert x == y, f"{name} differs between {a} and {b}"
 
 
 # --- lost connections ----------------------------------------------------------------------

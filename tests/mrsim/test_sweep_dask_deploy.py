@@ -1,7 +1,8 @@
 """Sweeps on Dask deployed the way users deploy it: `dask scheduler` and `dask worker ADDRESS
 --nworkers 2 --nthreads 1` (nanny, daemonic worker processes) started as subprocesses with an
 empty $MRSIM_CACHE. Every process a test starts is stopped by its id (and its children's), even
-when the test fails; the finalisers check that none is left."""
+when the test fails; the finalisers check that none is left. (Editing the packages' code while
+one of these tests runs fails it, by design: its workers then run other code than the sweep.)"""
 
 from __future__ import annotations
 
@@ -20,9 +21,9 @@ from mrsim.errors import MrsimError
 from mrsim.experiments.executor import run_sweep
 from mrsim.experiments.store import RunStore
 from mrsim.experiments.sweep import load_sweep, plan_sweep
-from tests.mrsim.test_sweep_dask import assert_same_run_files
 from tests.mrsim.test_sweep_support import (  # noqa: F401 - fixture
     _links_checked_only_when_netmodels_exists,
+    assert_same_run_files,
     fake_runner,
     write_sweep,
 )
@@ -55,11 +56,13 @@ def _stop_and_check(dep: LocalDeployment) -> None:
     assert not left, f"processes left running: {left}"
 
 
-@pytest.fixture(scope="module")
-def cluster(tmp_path_factory):
-    """One scheduler and `dask worker --nworkers 2 --nthreads 1`, with an empty cache."""
-    folder = tmp_path_factory.mktemp("dask")
-    (folder / "cache").mkdir()
+@pytest.fixture
+def cluster(tmp_path):
+    """One scheduler and `dask worker --nworkers 2 --nthreads 1`, with an empty cache. One
+    per test: workers keep the project version of the code they loaded, so a module-wide
+    cluster would fail the later tests whenever the code was edited meanwhile."""
+    folder = tmp_path / "deployment"
+    (folder / "cache").mkdir(parents=True)
     dep = _deployment(folder, MRSIM_CACHE=str(folder / "cache"))
     try:
         dep.start_scheduler(idle_timeout_s=600)
@@ -82,7 +85,8 @@ def test_a_real_sweep_on_nanny_workers_with_a_cold_cache_matches_a_local_sweep(
         cluster, tmp_path, monkeypatch, local_cache):
     """Before issue 16 every run failed here: the cold-cache extraction started a process
     pool inside the daemonic worker process. The local sweep reads the features the workers
-    extracted (in their own processes) or, slow, extracts them again with a process pool."""
+    extracted (in their own processes) or, slow, extracts them again with a process pool.
+    Then the workers' asset check, over the same deployment."""
     from mrsim.prefetch import MIN_POOL_KEYFRAMES
 
     if local_cache == "the workers' cache":
@@ -119,6 +123,17 @@ axes:
     local_csv = pd.read_csv(tmp_path / "local" / "results.csv").drop(columns="wall_s")
     pd.testing.assert_frame_equal(dask_csv, local_csv)
 
+    # the same workers, a sweep that expects other asset digests than their files have (as
+    # with a worker holding another vocabulary): each run fails at once, one line naming both
+    expected = {"vocabulary": "0000000000000000", "weights": None}
+    other = run_sweep(plan, tmp_path / "other-assets", scheduler=cluster.address,
+                      progress=io.StringIO(), assets=lambda sc: expected)
+    assert len(other.failed) == 2 and other.finished == 0
+    for _, error in other.failed:
+        assert error.startswith("MrsimError: descriptor 'brief256': this worker (")
+        assert "the sweep expects {'vocabulary': '0000000000000000'" in error
+        assert "give every worker the same vocabularies and weights" in error
+
 
 @pytest.mark.slow
 def test_nodes_with_a_cache_each_give_the_same_results_as_a_local_sweep(tmp_path, monkeypatch):
@@ -154,24 +169,8 @@ axes:
                               RunStore(tmp_path / "local").run_dir(run.run_id))
 
 
-def test_workers_with_other_vocabularies_fail_their_runs_with_one_line(cluster, tmp_path):
-    """The sweep expects other asset digests than the workers' files have (as with a worker
-    holding another vocabulary): each run fails at once, with one line naming both."""
-    plan = _real_sweep(tmp_path / "def", "base: {tiny}\naxes:\n  seed: [1, 2]\n")
-    expected = {"vocabulary": "0000000000000000", "weights": None}
-    report = run_sweep(plan, tmp_path / "out", scheduler=cluster.address, progress=io.StringIO(),
-                       assets=lambda sc: expected)
-    assert len(report.failed) == 2 and report.finished == 0
-    for _, error in report.failed:
-        assert error.startswith("MrsimError: descriptor 'brief256': this worker (")
-        assert "the sweep expects {'vocabulary': '0000000000000000'" in error
-        assert "give every worker the same vocabularies and weights" in error
-
-
 def test_a_worker_killed_mid_run_has_its_run_done_again_elsewhere(cluster, tmp_path):
     marks = cluster.folder / "marks"
-    for old in marks.iterdir():
-        old.unlink()
     plan = plan_sweep(load_sweep(write_sweep(tmp_path / "def", GRID)))
     out = tmp_path / "out"
     killed: list[tuple[str, int]] = []

@@ -205,3 +205,25 @@ def write_fake_run(out_dir: Path, *, robots=("r1", "r2"), duration_s: float = 20
     }
     (out_dir / "summary.json").write_text(json.dumps(summary, indent=2))
     return out_dir
+
+
+def assert_same_run_files(a: Path, b: Path) -> None:
+    """Every file of two run folders byte-identical, but wall times (summary.json's wall_s)
+    and where it ran: a sweep's run.json (host, pid, wall_s) has its own keys compared."""
+    import re
+
+    names = sorted(p.relative_to(a).as_posix() for p in a.rglob("*") if p.is_file())
+    assert names == sorted(p.relative_to(b).as_posix() for p in b.rglob("*") if p.is_file())
+    assert "summary.json" in names
+    if "run.json" in names:
+        names.remove("run.json")
+        x, y = (json.loads((d / "run.json").read_text()) for d in (a, b))
+        for key in ("run", "point", "label", "scenario", "assets", "project"):
+            assert x[key] == y[key], key
+    for name in names:
+        x, y = (a / name).read_bytes(), (b / name).read_bytes()
+        if name.endswith("summary.json"):
+            wall = re.compile(rb'"wall_s": [0-9.eE+-]+')
+            assert len(wall.findall(x)) == 1
+            x, y = wall.sub(b'"wall_s": 0', x), wall.sub(b'"wall_s": 0', y)
+        assert x == y, f"{name} differs between {a} and {b}"
