@@ -25,7 +25,9 @@ DESCRIPTOR_ORDER = ("brief256", "orb256", "sift128", "hardnet64", "sosnet64", "h
                     "student64")
 # swept keys that are plotted dimensions (not part of a series' name)
 PLOTTED_KEYS = {"descriptor", "link", "uplink", "network.uplink", "seed", "keyframe_rate",
-                "keyframe-rate", "keyframes.rate_hz", "loss", "label", "scenario"}
+                "keyframe-rate", "keyframes.rate_hz", "loss", "label", "scenario",
+                "world.appearance", "appearance"}
+APPEARANCE_ORDER = ("easy", "euroc", "hard")
 CM_PER_M = 100.0
 DODGE_DECADES = 0.012  # series side by side on the log bandwidth axis
 STYLE = {"font.size": 10, "axes.titlesize": 10, "axes.labelsize": 10, "legend.fontsize": 9,
@@ -51,6 +53,8 @@ def prepare(df, extra_keys: Iterable[str] = ()):
                                    if varying[k].at[i] and not pd.isna(df.at[i, k])])
 
     df["series"] = [series(i, name) for i, name in zip(df.index, head)] if len(df) else []
+    # the world a run saw is a panel of its own (never averaged into another world's series)
+    df["appearance"] = df["world.appearance"] if "world.appearance" in df else None
     rate = df["link_rate_bps"].astype(float)
     finite = rate[rate.apply(math.isfinite)]
     df["x"] = rate.where(rate.apply(math.isfinite), unlimited_x(finite.max() if len(finite) else None))
@@ -98,15 +102,35 @@ def _bandwidth_axis(ax, df) -> None:
     ax.minorticks_off()
 
 
+def appearances(df) -> list:
+    """The world appearances among the runs, in the order easy, euroc, hard ([None]: not set)."""
+    if "appearance" not in df or df["appearance"].isna().all():
+        return [None]
+    found = set(df["appearance"].dropna())
+    return sorted(found, key=lambda a: (APPEARANCE_ORDER.index(a) if a in APPEARANCE_ORDER
+                                        else len(APPEARANCE_ORDER), a))
+
+
 def _facets(df):
-    """Panels: one column per keyframe rate, one row per loss rate (when they vary)."""
-    rates = sorted(df["keyframe_rate_hz"].dropna().unique())
+    """Panels: one column per keyframe rate and world appearance, one row per loss rate (when
+    they vary)."""
+    rates = sorted(df["keyframe_rate_hz"].dropna().unique()) or [None]
+    columns = [(r, a) for a in appearances(df) for r in rates]
     losses = sorted(df["loss"].fillna(0.0).unique()) if "loss" in df else [0.0]
-    return rates or [None], losses
+    return columns, losses
 
 
-def _panel_title(rate, loss, n_losses: int) -> str:
-    parts = [f"keyframes {rate:g} Hz"] if rate is not None else []
+def _in_panel(df, rate, appearance):
+    if rate is not None:
+        df = df[df["keyframe_rate_hz"] == rate]
+    if appearance is not None:
+        df = df[df["appearance"] == appearance]
+    return df
+
+
+def _panel_title(rate, loss, n_losses: int, appearance=None) -> str:
+    parts = [f"world {appearance}"] if appearance is not None else []
+    parts += [f"keyframes {rate:g} Hz"] if rate is not None else []
     if n_losses > 1:
         parts.append(f"{loss * 100:g}% packet loss")
     return ", ".join(parts)
@@ -125,18 +149,17 @@ def bandwidth_lines(df, metric: str, ylabel: str, *, scale: float = CM_PER_M,
     df = df[df[metric].notna()]
     if df["link_rate_bps"].nunique() < 2:
         return None
-    rates, losses = _facets(df)
-    ncols, nrows = len(rates), len(losses)
+    columns, losses = _facets(df)
+    ncols, nrows = len(columns), len(losses)
     with plt.rc_context(STYLE):
         fig, axes = plt.subplots(nrows, ncols, squeeze=False, sharex=True, sharey=True,
                                  figsize=(min(2.2 + 3.0 * ncols, 14), 1.4 + 2.6 * nrows))
         colour = colours(df["series"])
         for i, loss in enumerate(losses):
-            for j, rate in enumerate(rates):
+            for j, (rate, appearance) in enumerate(columns):
                 ax = axes[i][j]
                 sub = df[(df["loss"].fillna(0.0) == loss)] if "loss" in df else df
-                if rate is not None:
-                    sub = sub[sub["keyframe_rate_hz"] == rate]
+                sub = _in_panel(sub, rate, appearance)
                 names = series_order(sub["series"])
                 for k, name in enumerate(names):
                     g = sub[sub["series"] == name].groupby("x")[metric]
@@ -148,7 +171,7 @@ def bandwidth_lines(df, metric: str, ylabel: str, *, scale: float = CM_PER_M,
                     ax.axhline(sub[reference].mean() * scale, color="0.4", linestyle="--",
                                linewidth=1.2, label=reference_label)
                 _bandwidth_axis(ax, df)
-                ax.set_title(_panel_title(rate, loss, nrows))
+                ax.set_title(_panel_title(rate, loss, nrows, appearance))
                 if i == nrows - 1:
                     ax.set_xlabel("uplink capacity per robot (bit/s)")
                 if j == 0:
@@ -208,6 +231,8 @@ def ate_heatmaps(df, metric: str = "ate_rmse_m_joint"):
         df = df[df["loss"].fillna(0.0) == df["loss"].fillna(0.0).min()]
     if df["keyframe_rate_hz"].nunique() < 2 or df["link_rate_bps"].nunique() < 2:
         return None
+    if len(appearances(df)) > 1:  # one panel per series and world
+        df = df.assign(series=df["series"] + ", world " + df["appearance"].astype(str))
     names = series_order(df["series"])
     tables = {n: df[df["series"] == n].pivot_table(index="keyframe_rate_hz", columns="x",
                                                   values=metric, aggfunc="mean") * CM_PER_M
@@ -263,10 +288,20 @@ def pareto(df, metric: str = "ate_rmse_m_joint", cost: str = "uplink_kbps"):
     df = df[df[metric].notna() & df[cost].notna() & (df[cost] > 0)]
     if len(df) < 2:
         return None
-    keys = [k for k in ("scenario", "series", "link_rate_bps", "keyframe_rate_hz", "loss") if k in df]
+    keys = [k for k in ("scenario", "appearance", "series", "link_rate_bps", "keyframe_rate_hz",
+                        "loss") if k in df]
     mean = df.groupby(keys, dropna=False)[[metric, cost]].mean().reset_index()
     scenarios = list(dict.fromkeys(df["scenario"].dropna())) if "scenario" in df else []  # sweep order
-    panels = [(sc, mean[mean["scenario"] == sc]) for sc in scenarios] if len(scenarios) > 1 else [(None, mean)]
+    scenarios = scenarios if len(scenarios) > 1 else [None]
+    worlds = appearances(mean) if len(appearances(mean)) > 1 else [None]
+    panels = []
+    for sc in scenarios:
+        for world in worlds:
+            part = mean if sc is None else mean[mean["scenario"] == sc]
+            part = part if world is None else part[part["appearance"] == world]
+            title = ", ".join(str(v) for v in (sc, None if world is None else f"world {world}")
+                              if v is not None)
+            panels.append((title or None, part))
     rates = sorted(mean["keyframe_rate_hz"].dropna().unique()) if "keyframe_rate_hz" in mean else []
     marker = {r: "osD^v<>p*h"[i % 10] for i, r in enumerate(rates)}
     colour = colours(mean["series"])

@@ -227,3 +227,29 @@ def test_pareto_has_one_panel_per_scenario_in_sweep_order(paper):
         assert sum(len(c.get_offsets()) for c in ax.collections) == 3
         assert len([ln for ln in ax.lines if len(ln.get_xdata())]) == 1  # legend swatches are empty
     plt.close(fig)
+
+
+def test_world_appearances_get_panels_of_their_own(tmp_path):
+    """Runs in different worlds are never averaged into one series: one panel per appearance."""
+    import pandas as pd
+
+    from mrsim.experiments.plots import appearances, bandwidth_lines, pareto, prepare
+
+    rows = []
+    for world, ate in (("hard", 0.09), ("easy", 0.04), ("euroc", 0.06)):
+        for rate, kbps in ((128e3, 120.0), (float("inf"), 900.0)):
+            rows.append({"descriptor": "brief256", "world.appearance": world, "seed": 1,
+                         "link_rate_bps": rate, "keyframe_rate_hz": 7.0,
+                         "ate_rmse_m_joint": ate, "uplink_kbps": kbps, "label": ""})
+    df = prepare(pd.DataFrame(rows), ["world.appearance"])
+    assert appearances(df) == ["easy", "euroc", "hard"]
+    assert set(df["series"]) == {"brief256"}
+    fig = bandwidth_lines(df, "ate_rmse_m_joint", "ATE")
+    titles = [ax.get_title() for ax in fig.axes if ax.get_title()]
+    assert titles == ["world easy, keyframes 7 Hz", "world euroc, keyframes 7 Hz",
+                      "world hard, keyframes 7 Hz"]
+    lines = [ax.get_lines() for ax in fig.axes if ax.get_title()]
+    ys = [sorted(set(line.get_ydata()[0] for line in ls if len(line.get_ydata()))) for ls in lines]
+    assert ys[0][0] == pytest.approx(4.0) and ys[2][0] == pytest.approx(9.0)
+    fig = pareto(df)
+    assert [ax.get_title() for ax in fig.axes[:3]] == ["world easy", "world euroc", "world hard"]
