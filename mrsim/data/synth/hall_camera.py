@@ -2,10 +2,10 @@
 
 One frame, in order (what a global-shutter MT9V034 behind EuRoC's lens records):
 
-1. **Albedo and geometry**: the rasteriser draws the hall's albedo, inverse depth and face ids
-   on a pinhole *canvas* wide enough to cover the lens's field of view, at 0.8x cam0's focal
-   length (1.2x the raw pixel count instead of 1.9x).
-2. **Light**: at every 4th raw pixel the seen surface point and its normal give the irradiance of
+1. **Albedo and geometry**: the rasteriser draws the hall's albedo and inverse depth (and which
+   face each light sample sees) on a pinhole *canvas* wide enough to cover the lens's field of
+   view, at 0.8x cam0's focal length (1.2x the raw pixel count instead of 1.9x).
+2. **Light**: at every 8th raw pixel the seen surface point and its normal give the irradiance of
    the recording's lighting state (:mod:`.lighting`); the coarse light field is interpolated.
 3. **Auto-exposure**: exposure time and analog gain (within the appearance's limits) bring the
    frame's mean grey towards the target; a slow deterministic drift stands for the controller's
@@ -121,7 +121,7 @@ class HallCamera:
     def _light(self, T_world_cam, inv_depth, ids, lighting: LightingState):
         """Coarse irradiance (h, w), world points (h*w, 3) and which samples saw a surface."""
         iz = inv_depth[self._cj, self._ci].ravel()
-        face = ids[self._cj, self._ci].ravel()
+        face = ids
         seen = (iz > 0) & (face >= 0)
         R, C = T_world_cam[:3, :3], T_world_cam[:3, 3]
         points = np.zeros((iz.size, 3), np.float64)
@@ -201,7 +201,7 @@ class HallCamera:
         the camera pose ``dt_s`` seconds from mid-exposure (None: a still camera, no blur)."""
         cv2, a = self._cv2, self.appearance
         T = np.asarray(T_world_cam, np.float64)
-        ideal, inv_depth, ids = self.renderer.render(T, face_ids=True)
+        ideal, inv_depth, ids = self.renderer.render(T, face_ids=(self._ci, self._cj))
         light, points, seen = self._light(T, inv_depth, ids, lighting)
         albedo_coarse = ideal[self._cj, self._ci].astype(np.float32) * np.float32(1 / 255)
         exposure = self._expose(albedo_coarse, light, t_s)

@@ -66,17 +66,22 @@ class Renderer:
              [0, fv, cv + 0.5 + m], [0, -fv, h - 0.5 + m - cv]]
         )
 
-    def render(self, T_world_cam: np.ndarray, face_ids: bool = False):
+    def render(self, T_world_cam: np.ndarray, face_ids=None):
         """Grey uint8 (H, W) image and inverse depth float32 (H, W) (1/metres; 0 where nothing
         was drawn) seen from ``T_world_cam`` (camera: x right, y down, z forward). With
-        ``face_ids``, also the int16 (H, W) index of the face seen at each pixel (-1: none)."""
+        ``face_ids=(u, v)`` (integer pixel arrays), also the index of the face seen at each of
+        those pixels (int32, -1: none)."""
         import cv2
 
         T = np.asarray(T_world_cam, dtype=np.float64)
         R_wc, C = T[:3, :3], T[:3, 3]
         image = np.zeros((self.height, self.width), np.uint8)
         inv_depth = np.zeros((self.height, self.width), np.float32)
-        ids = np.full((self.height, self.width), -1, np.int16) if face_ids else None
+        ids = None
+        if face_ids is not None:
+            su, sv = (np.asarray(a, np.int32).ravel() for a in face_ids)
+            order = np.argsort(sv, kind="stable")  # by row: a face's rows are one slice
+            ids = (su[order], sv[order], np.full(su.shape, -1, np.int32))
         faces, polygons = self._visible_faces(R_wc, C)
         if faces.size:
             maps, levels, planes = self._face_maps(faces, polygons, R_wc, C)
@@ -85,7 +90,11 @@ class Renderer:
                 px, box = polygons[k]
                 self._draw_face(tex, px, box, maps[k], planes[k], image, inv_depth, cv2,
                                 ids, int(f))
-        return (image, inv_depth, ids) if face_ids else (image, inv_depth)
+        if ids is None:
+            return image, inv_depth
+        out = np.empty_like(ids[2])
+        out[order] = ids[2]
+        return image, inv_depth, out
 
     # -- culling, clipping and per-face set-up -------------------------------------------------
 
@@ -175,6 +184,12 @@ class Renderer:
         sub = mask[by : by + bh, bx : bx + bw]
         cv2.copyTo(warped, sub, image[y0 + by : y0 + by + bh, x0 + bx : x0 + bx + bw])
         cv2.copyTo(iz[by : by + bh, bx : bx + bw], sub, zb[by : by + bh, bx : bx + bw])
-        if ids is not None:
-            roi = ids[y0 + by : y0 + by + bh, x0 + bx : x0 + bx + bw]
-            cv2.copyTo(np.full(roi.shape, face, np.int16), sub, roi)
+        if ids is not None:  # the sample pixels (sorted by row) this face now covers
+            su, sv, out = ids
+            X, Y = x0 + bx, y0 + by
+            lo, hi = np.searchsorted(sv, (Y, Y + bh))
+            u = su[lo:hi]
+            inside = np.flatnonzero((u >= X) & (u < X + bw))
+            if inside.size:
+                hit = sub[sv[lo:hi][inside] - Y, u[inside] - X] > 0
+                out[lo + inside[hit]] = face
