@@ -74,8 +74,9 @@ def main(argv=None) -> int:
               f"{r['features']:.0f} features each")
         for m in ("none", "lossless", "quantised"):
             cut = 100 * (1 - t[m] / t["none"])
+            enc = f"  encode {r['ms'][m]:.2f} ms" if m in r["ms"] else ""
             print(f"  {m:9s} {t[m]:9,.0f} B/keyframe  {8 * t[m] / r['features']:6.1f} bit/feature"
-                  f"  {cut:5.1f} % fewer" + (f"  encode {r['ms'][m]:.2f} ms" if m in r["ms"] else ""))
+                  f"  {cut:5.1f} % fewer{enc}")
         arrays = sum(t[f"{a}/raw/lossless"] for a in ("keypoints", "points3d", "descriptors"))
         for a in ("keypoints", "points3d", "descriptors"):
             raw, z = t[f"{a}/raw/lossless"], t[f"{a}/zstd/lossless"]

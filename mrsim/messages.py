@@ -26,8 +26,8 @@ Two-stage exchange (``exchange.strategy: two-stage``):
   u8 version | u8 compression code | u16 robot id | u32 keyframe id | i64 t_ns | 7 x f64
   T_odom_body | u16 n_words | payload | u32 CRC32; payload: n_words x u32 word-id gaps (sorted
   ids, first id then differences) and n_words x u16 weights (fractions of the largest, /65535),
-  Zstandard-compressed when the code is not 0 (only where that is smaller). 78 + 6 n_words + 4 bytes uncompressed (466 B with
-  64 words).
+  Zstandard-compressed when the code is not 0 (only where that is smaller). 78 + 6 n_words + 4
+  bytes uncompressed (466 B with 64 words).
 - RequestMessage (server -> robot: send these full keyframes): magic "MRRQ" | u8 version |
   u16 robot id | u32 request sequence | u16 n | n x u32 keyframe id | u32 CRC32 (17 + 4 n bytes).
 - OdometryMessage (a keyframe's pose alone, when the adaptive sender skips the keyframe):
@@ -229,8 +229,8 @@ def _check_crc(data: bytes) -> bytes:
 
 
 def decode(data: bytes, binary_by_code: dict[int, bool] | None = None):
-    """Decode any message (keyframe, correction, global, request, odometry). ``binary_by_code`` says, per descriptor code,
-    whether descriptors are packed bits (default) or float32."""
+    """Decode any message (keyframe, correction, global, request, odometry). ``binary_by_code``
+    says, per descriptor code, whether descriptors are packed bits (default) or float32."""
     data = bytes(data)
     if len(data) < 4:
         raise CodecError(f"truncated message: {len(data)} bytes")

@@ -145,7 +145,8 @@ def make_exchange(env, sc: Scenario, state, streams, inbox, rec: Recorder, vocab
             holder[0].delivered(item, t)
 
         main = Sender(env, uplink, sc.send.policy, sc.send.max_backlog, delivered,
-                      on_transmit=transmitted, on_left_queue=lambda it, t: holder[0].left_queue(it, t))
+                      on_transmit=transmitted,
+                      on_left_queue=lambda it, t: holder[0].left_queue(it, t))
         odometry = Sender(env, uplink, "fifo", 1, delivered_up)
         holder.append(AdaptiveExchange(env, state, main, odometry, rec, ex))
         return holder[0]

@@ -89,7 +89,8 @@ def _number(text: str, path: str, row: int, column: str) -> float:
     try:
         value = float(text)
     except ValueError:
-        raise NetmodelsError(f"{path}: row {row}: {column} {text.strip()!r} is not a number") from None
+        raise NetmodelsError(f"{path}: row {row}: {column} {text.strip()!r} is not a "
+                             f"number") from None
     if not math.isfinite(value):
         raise NetmodelsError(f"{path}: row {row}: {column} {text.strip()!r} is not finite")
     return value
