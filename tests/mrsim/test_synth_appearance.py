@@ -167,3 +167,17 @@ def test_a_training_hall_without_photographs():
     assert train.key["textures"].startswith("hall-procedural") and train.version == "v2"
     with pytest.raises(ValueError, match="unknown texture recipe"):
         build_world(WORLD_SEED, recipe="chrome")
+
+
+def test_cache_keys_carry_what_decides_the_pixels(monkeypatch):
+    """Frames and features of the calibrated worlds are keyed on the hall camera's version too,
+    so a changed camera model never reuses old cached frames; the easy world keeps its keys."""
+    import mrsim.data.synth.hall_camera as hall_camera
+    from mrsim.robot.features import sequence_identity
+
+    euroc = make_sequence("MH_01", duration_s=1.0, appearance="euroc")
+    easy = make_sequence("MH_01", duration_s=1.0, appearance="easy")
+    assert easy.data_version == "" and "hall camera" in euroc.data_version
+    before = (euroc._frame_key(3, 0), sequence_identity(euroc))
+    monkeypatch.setattr(hall_camera, "HALL_CAMERA_VERSION", hall_camera.HALL_CAMERA_VERSION + 1)
+    assert euroc._frame_key(3, 0) != before[0] and sequence_identity(euroc) != before[1]

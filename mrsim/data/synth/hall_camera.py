@@ -33,6 +33,7 @@ from mrsim.data.synth.appearance import Appearance
 from mrsim.data.synth.lighting import LightingState
 from mrsim.data.types import PinholeCamera
 
+HALL_CAMERA_VERSION = 1  # bump whenever a recorded frame's pixels change (cache keys carry it)
 COARSE_PX = 8  # light and blur are computed at every 8th pixel and interpolated
 CANVAS_SCALE = 0.8  # canvas focal length / cam0's: covers the lens's field of view with 1.2x
 # the raw pixels; the lens resampling then softens the centre a little (part of the optics)

@@ -85,6 +85,18 @@ class SyntheticSequence(Sequence):
     def has_depth(self) -> bool:
         return True
 
+    @property
+    def data_version(self) -> str:
+        """What else decides the recorded pixels, for feature caches ("" for the easy world,
+        whose caches predate it)."""
+        if self.appearance.legacy:
+            return ""
+        from mrsim.data.synth.hall_camera import HALL_CAMERA_VERSION
+        from mrsim.data.synth.materials import MATERIALS_VERSION
+
+        return (f"render {RENDER_VERSION}, hall camera {HALL_CAMERA_VERSION}, "
+                f"materials {MATERIALS_VERSION}, {self.appearance!r}")
+
     def camera(self, cam: int) -> PinholeCamera:
         if cam not in (0, 1):
             raise ValueError(f"cam must be 0 or 1, got {cam!r}")
@@ -226,7 +238,7 @@ class SyntheticSequence(Sequence):
             "T_world_cam": [repr(float(v)) for v in self.T_world_cam(index, cam).ravel()],
             "cam": cam, "seed": self.seed, "t_ns": self._t_ns(index),
             "photometric": repr(self._photometric_params),
-            **({} if self.appearance.legacy else {"appearance": repr(self.appearance)}),
+            **({} if self.appearance.legacy else {"appearance": self.data_version}),
         }
 
 
