@@ -266,7 +266,9 @@ def _check_consistent(out: Path) -> None:
             assert (d / "run.json").is_file() and (d / "messages.csv").is_file()
     if (out / "results.csv").exists():
         df = pd.read_csv(out / "results.csv")
-        assert df["run"].is_unique and not df["ate_rmse_m_joint"].isna().any()
+        assert df["run"].is_unique
+        if len(df):  # header only when killed before the first row was written: consistent too
+            assert not df["ate_rmse_m_joint"].isna().any()
         for run_id in df["run"]:
             assert (out / "runs" / run_id / "summary.json").is_file()
 
