@@ -20,6 +20,23 @@ import numpy as np
 MIN_POOL_KEYFRAMES = 40  # fewer cold keyframes are extracted in this process (a pool costs more)
 
 
+def die_with_parent() -> None:
+    """Pool-worker initializer: on Linux, ask the kernel to end this worker when its parent
+    dies (``mrsim run``/``sweep`` killed by a signal would otherwise leave it running)."""
+    if not sys.platform.startswith("linux"):
+        return
+    import ctypes
+    import signal
+
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(1, int(signal.SIGTERM), 0, 0, 0)  # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        return
+    if os.getppid() == 1:  # the parent was already gone before prctl took effect
+        os._exit(1)
+
+
 def nested_processes_allowed() -> bool:
     """Whether this process may start a pool of its own (see the module docstring)."""
     import multiprocessing
@@ -109,7 +126,8 @@ def prefetch_features(prepared, sc, *, workers: int | None = None, quiet: bool =
                 tasks.append((p.spec.source, p.spec.ground_truth, sc.base_dir, sc.data_seed,
                               sc.world.appearance, sc.descriptor, sc.features,
                               [int(x) for x in c]))
-        with ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn")) as pool:
+        with ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn"),
+                                 initializer=die_with_parent) as pool:
             for fut in as_completed([pool.submit(_worker, t) for t in tasks]):
                 n = fut.result()
                 if bar:
