@@ -20,9 +20,10 @@ import numpy as np
 MIN_POOL_KEYFRAMES = 40  # fewer cold keyframes are extracted in this process (a pool costs more)
 
 
-def die_with_parent() -> None:
-    """Pool-worker initializer: on Linux, ask the kernel to end this worker when its parent
-    dies (``mrsim run``/``sweep`` killed by a signal would otherwise leave it running)."""
+def die_with_parent(sig: int | None = None) -> None:
+    """Pool-worker initializer: on Linux, ask the kernel to send this worker ``sig`` (default
+    SIGTERM) when its parent dies (``mrsim run``/``sweep`` killed by a signal would otherwise
+    leave it running)."""
     if not sys.platform.startswith("linux"):
         return
     import ctypes
@@ -30,7 +31,7 @@ def die_with_parent() -> None:
 
     try:
         libc = ctypes.CDLL(None, use_errno=True)
-        libc.prctl(1, int(signal.SIGTERM), 0, 0, 0)  # PR_SET_PDEATHSIG
+        libc.prctl(1, int(signal.SIGTERM if sig is None else sig), 0, 0, 0)  # PR_SET_PDEATHSIG
     except (OSError, AttributeError):
         return
     if os.getppid() == 1:  # the parent was already gone before prctl took effect

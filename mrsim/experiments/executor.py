@@ -149,14 +149,11 @@ def _worker_init(single_threaded: bool) -> None:
             os.environ.setdefault(var, "1")
         if "torch" in sys.modules:
             sys.modules["torch"].set_num_threads(1)
-    if sys.platform.startswith("linux"):
-        import ctypes
-        import signal
+    import signal
 
-        try:
-            ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
-        except OSError:
-            pass
+    from mrsim.prefetch import die_with_parent
+
+    die_with_parent(signal.SIGKILL)
 
 
 # --- backends ---------------------------------------------------------------------------
