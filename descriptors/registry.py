@@ -1,7 +1,11 @@
 """Descriptor registry in Gymnasium's manner: ``register`` a factory under a name, ``make`` it.
 
 Tests build their own :class:`DescriptorRegistry`; :func:`default_registry` returns the built-in
-one, built on first call.
+one with the installed plugins (entry point group ``mrsim.descriptors``, see
+:mod:`descriptors.plugins`), built on first call. A ``torchscript:PATH`` name is registered when
+first asked for (:mod:`descriptors.torchscript`). Every entry knows its origin (``built-in``, the
+plugin's package and version, or ``TorchScript file``) and, for plugins, a digest of the package
+version and weights that keys caches and vocabularies.
 """
 
 from __future__ import annotations
@@ -15,12 +19,17 @@ from descriptors.base import Descriptor
 from descriptors.errors import DescriptorError, did_you_mean
 
 
+BUILT_IN = "built-in"
+
+
 @dataclass(frozen=True)
 class DescriptorInfo:
     name: str
     bits: int  # wire size of one descriptor
     binary: bool  # packed uint8 + Hamming, else float32 + L2
     summary: str = ""
+    origin: str = BUILT_IN  # "built-in", "<package> <version>" or "TorchScript file"
+    digest: str | None = None  # plugins: package version + weights (keys caches, vocabularies)
 
 
 class DescriptorRegistry:
@@ -29,9 +38,11 @@ class DescriptorRegistry:
     def __init__(self) -> None:
         self._factories: dict[str, Callable[[], Descriptor]] = {}
         self._info: dict[str, DescriptorInfo] = {}
+        self._problems: dict[str, str] = {}  # plugin name -> why it cannot be used
 
     def register(
-        self, name: str, factory: Callable[[], Descriptor], *, bits: int, binary: bool, summary: str = ""
+        self, name: str, factory: Callable[[], Descriptor], *, bits: int, binary: bool, summary: str = "",
+        origin: str = BUILT_IN, digest: str | None = None,
     ) -> None:
         if not name or not isinstance(name, str):
             raise DescriptorError(f"descriptor name must be a non-empty string, got {name!r}")
@@ -40,9 +51,25 @@ class DescriptorRegistry:
         if bits <= 0 or bits % 8:
             raise DescriptorError(f"bits of '{name}' must be a positive multiple of 8, got {bits}")
         self._factories[name] = factory
-        self._info[name] = DescriptorInfo(name=name, bits=int(bits), binary=bool(binary), summary=summary)
+        self._info[name] = DescriptorInfo(name=name, bits=int(bits), binary=bool(binary),
+                                          summary=summary, origin=origin, digest=digest)
+
+    def add_problem(self, name: str, problem: str) -> None:
+        """Mark ``name`` as a plugin that cannot be used; using it raises ``problem``."""
+        self._factories.pop(name, None)
+        self._info.pop(name, None)
+        self._problems[name] = problem
+
+    def problems(self) -> dict[str, str]:
+        return dict(self._problems)
 
     def _check_known(self, name: str) -> None:
+        if name in self._problems:
+            raise DescriptorError(self._problems[name])
+        if name not in self._factories and isinstance(name, str) and name.startswith("torchscript:"):
+            from descriptors.torchscript import register_file
+
+            register_file(self, name)
         if name not in self._factories:
             known = ", ".join(self.names()) or "(none)"
             raise DescriptorError(
@@ -52,8 +79,12 @@ class DescriptorRegistry:
     def make(self, name: str) -> Descriptor:
         """Build a new descriptor instance; its ``bits`` and ``binary`` match the registration."""
         self._check_known(name)
-        descriptor = self._factories[name]()
         info = self._info[name]
+        if info.origin != BUILT_IN:
+            from descriptors.plugins import build_checked
+
+            return build_checked(name, info.origin, self._factories[name], info.bits, info.binary)
+        descriptor = self._factories[name]()
         if descriptor.bits != info.bits or descriptor.binary != info.binary:
             raise RuntimeError(
                 f"descriptor '{name}' built with bits={descriptor.bits} binary={descriptor.binary}, "
@@ -71,6 +102,9 @@ class DescriptorRegistry:
 
     def __contains__(self, name: object) -> bool:
         return name in self._factories
+
+    def origin(self, name: str) -> str:
+        return self.info(name).origin
 
 
 def register_classical(registry: DescriptorRegistry) -> None:
@@ -126,8 +160,12 @@ def _make_cnn(weights_file: Path, binary: bool) -> Descriptor:
 
 @functools.lru_cache(maxsize=1)
 def default_registry() -> DescriptorRegistry:
-    """The built-in registry (classical descriptors and the shipped CNN models)."""
+    """The built-in registry (classical descriptors and the shipped CNN models) with the
+    installed plugins."""
+    from descriptors.plugins import register_entry_points
+
     registry = DescriptorRegistry()
     register_classical(registry)
     register_cnn(registry)
+    register_entry_points(registry)
     return registry

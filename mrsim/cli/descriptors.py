@@ -1,4 +1,4 @@
-"""``mrsim descriptors list|train|eval|bench``: the descriptor package's command line."""
+"""``mrsim descriptors list|check|train|eval|bench``: the descriptor package's command line."""
 
 from __future__ import annotations
 
@@ -12,8 +12,16 @@ def add_parser(subparsers) -> None:
     sub = parser.add_subparsers(dest="descriptors_command", metavar="ACTION")
     parser.set_defaults(func=lambda ns: (parser.print_help(), 0)[1])
 
-    p = sub.add_parser("list", help="every registered descriptor with its size in bits")
+    p = sub.add_parser("list", help="every registered descriptor with its size in bits and origin")
     p.set_defaults(func=_list)
+
+    p = sub.add_parser(
+        "check", help="run the descriptor contract (wire size, shape, determinism, empty input)",
+        description="Run the contract every built-in descriptor passes on NAME: it builds with "
+        "its registered wire size, returns the right shape and dtype, is deterministic and "
+        "handles empty input. Exit status 1 when a check fails.")
+    p.add_argument("name", metavar="NAME", help="a registered name, a plugin's, or torchscript:PATH")
+    p.set_defaults(func=_check)
 
     p = sub.add_parser("train", help="train a CNN descriptor from a YAML config")
     p.add_argument("--config", required=True, type=Path, help="descriptors/configs/<name>.yaml")
@@ -77,7 +85,27 @@ def _list(ns: argparse.Namespace) -> int:
     for name in registry.names():
         info = registry.info(name)
         kind = "binary" if info.binary else "float32"
-        print(f"{name:<22} {info.bits:>5} bits  {kind:<8} {info.summary}")
+        print(f"{name:<22} {info.bits:>5} bits  {kind:<8} {info.origin:<24} {info.summary}")
+    for name, problem in sorted(registry.problems().items()):
+        print(f"{name:<22} unusable: {problem}")
+    print("(torchscript:PATH[?binary=true] uses a TorchScript patch network from a file)")
+    return 0
+
+
+def _check(ns: argparse.Namespace) -> int:
+    from descriptors.contract import check_descriptor
+
+    from mrsim.errors import MrsimError
+
+    results = check_descriptor(_registry(), ns.name)
+    if not results[0].ok:  # it cannot even be built: that one line is the answer
+        raise MrsimError(results[0].detail)
+    for r in results:
+        print(f"{'ok  ' if r.ok else 'FAIL'} {r.check:<28} {r.detail}")
+    failed = [r.check for r in results if not r.ok]
+    if failed:
+        raise MrsimError(f"descriptor '{ns.name}' fails the contract: {', '.join(failed)}")
+    print(f"descriptor '{ns.name}' passes the contract")
     return 0
 
 
@@ -103,7 +131,7 @@ def _train(ns: argparse.Namespace) -> int:
         return 0
     extra = None
     if cfg.synthetic_world_pairs > 0:
-        from mrsim.descriptor_data import world_patch_pairs
+        from mrsim.data.synth.patch_pairs import world_patch_pairs
 
         extra = world_patch_pairs(cfg.synthetic_world_pairs, seed=cfg.patch_data_seed, support_px=cfg.data.support_px)
     result = train(cfg, work_dir=work_dir, weights_dir=weights_dir, extra_pairs=extra, progress=not ns.no_progress)
