@@ -541,6 +541,12 @@ def _parse_term(term: str, presets: PresetRegistry) -> tuple[str, dict[str, Any]
 
 def parse_link(text: str, presets: PresetRegistry | None = None) -> LinkSpec:
     """Parse a link spec string (see the module docstring) into a validated ``LinkSpec``."""
+    # --- issue 17 hook: ``plugin:NAME[:ARGS]`` is an installed link-model plugin ---
+    if isinstance(text, str) and text.strip().startswith("plugin:"):
+        from netmodels.plugins import parse_plugin_link
+
+        return parse_plugin_link(text)
+    # --- end of hook ---
     if presets is None:
         from netmodels.presets import presets as default_presets
 
