@@ -116,8 +116,15 @@ def run_scenario(sc: Scenario, out_dir: str | Path | None = None, *, quiet: bool
     robot_rngs, server_rngs = spawn_rngs(sc.seed, len(sc.robots))
     prepared = prepare_robots(sc, robot_rngs)
     prefetch_features(prepared, sc, workers=workers, quiet=quiet)
-    sim = simulate(sc, prepared, robot_rngs, server_rngs)
-    result = evaluate(sc, prepared, sim, wall0)
+    if sc.architecture == "decentralised":  # no server: robots over a mesh (mrsim.decentral)
+        from mrsim.decentral.run import simulate_and_evaluate, write_decentral_files
+
+        sim, result = simulate_and_evaluate(sc, prepared, robot_rngs, server_rngs, wall0)
+        if out_dir is not None:
+            write_decentral_files(Path(out_dir), sim)
+    else:
+        sim = simulate(sc, prepared, robot_rngs, server_rngs)
+        result = evaluate(sc, prepared, sim, wall0)
     if out_dir is not None:
         from mrsim.outputs import write_run
 

@@ -29,12 +29,41 @@ def _descriptor_info(name: str):
     return default_registry().info(name)
 
 
+def robot_states(prepared) -> list:
+    """A fresh ``RobotState`` per prepared robot."""
+    from mrsim.robot.process import RobotState
+
+    out = []
+    for p in prepared:
+        cam = p.features.camera
+        out.append(RobotState(
+            p.spec.name, p.robot_id, p.sequence.name, p.spec.start_offset_s, p.frames,
+            p.t_data_s, p.T_gt, p.T_odom, p.keyframes, cam.T_B_C, cam.K))
+    return out
+
+
+def make_loop_truth(states):
+    """``loop_truth(ra, ka, rb, kb, T_ca_cb)``: an accepted loop is true when its relative pose
+    matches ground truth (within 1 m and 10 degrees)."""
+
+    def loop_truth(ra, ka, rb, kb, T_ca_cb):
+        sa, sb = states[ra], states[rb]
+        Ta = sa.T_world_body_gt[sa.kf_frame_pos[ka]] @ sa.T_B_C
+        Tb = sb.T_world_body_gt[sb.kf_frame_pos[kb]] @ sb.T_B_C
+        T_gt = np.linalg.inv(Ta) @ Tb
+        err = np.linalg.inv(T_gt) @ T_ca_cb
+        ang = np.degrees(np.arccos(np.clip((np.trace(err[:3, :3]) - 1) / 2, -1, 1)))
+        return bool(np.linalg.norm(err[:3, 3]) < 1.0 and ang < 10.0)
+
+    return loop_truth
+
+
 def simulate(sc: Scenario, prepared, robot_rngs, server_rngs) -> SimOutcome:
     import simpy
 
     from mrsim.messages import descriptor_code
     from mrsim.network import LinkFactory, link_timeline, sample_queues
-    from mrsim.robot.process import RobotState, handle_downlink, robot_process
+    from mrsim.robot.process import handle_downlink, robot_process
     from mrsim.robot.sender import Outgoing, Sender
     from mrsim.server.process import Server
     from mrsim.server.vocab_build import load_vocabulary
@@ -48,21 +77,9 @@ def simulate(sc: Scenario, prepared, robot_rngs, server_rngs) -> SimOutcome:
     inbox = simpy.Store(env)
     states, uplinks, downlinks, senders, exchanges = [], [], [], [], []
 
-    for p, rngs in zip(prepared, robot_rngs):
-        cam = p.features.camera
-        states.append(RobotState(
-            p.spec.name, p.robot_id, p.sequence.name, p.spec.start_offset_s, p.frames,
-            p.t_data_s, p.T_gt, p.T_odom, p.keyframes, cam.T_B_C, cam.K))
+    states.extend(robot_states(prepared))
 
-    def loop_truth(ra, ka, rb, kb, T_ca_cb):
-        """An accepted loop is true when its relative pose matches ground truth."""
-        sa, sb = states[ra], states[rb]
-        Ta = sa.T_world_body_gt[sa.kf_frame_pos[ka]] @ sa.T_B_C
-        Tb = sb.T_world_body_gt[sb.kf_frame_pos[kb]] @ sb.T_B_C
-        T_gt = np.linalg.inv(Ta) @ Tb
-        err = np.linalg.inv(T_gt) @ T_ca_cb
-        ang = np.degrees(np.arccos(np.clip((np.trace(err[:3, :3]) - 1) / 2, -1, 1)))
-        return bool(np.linalg.norm(err[:3, 3]) < 1.0 and ang < 10.0)
+    loop_truth = make_loop_truth(states)
 
     down_senders: list = []
 

@@ -24,6 +24,7 @@ from pathlib import Path
 from typing import Any, Mapping
 
 from mrsim.config.schema import build, field_paths, set_dotted, to_dict
+from mrsim.decentral.spec import ARCHITECTURES, MeshSpec, check_mesh_names
 from mrsim.errors import ConfigError, did_you_mean
 
 SEND_POLICIES = ("fifo", "drop-oldest", "latest-only")
@@ -205,6 +206,9 @@ class Scenario:
     server: ServerSpec = _f(ServerSpec())
     world: WorldSpec = _f(WorldSpec())
     exchange: ExchangeSpec = _f(ExchangeSpec(), hash_omit_default=True)
+    architecture: str = _f("centralised", choices=ARCHITECTURES, hash_omit_default=True,
+                           doc="centralised: one server; decentralised: robots over a mesh")
+    mesh: MeshSpec = _f(MeshSpec(), hash_omit_default=True)
     duration_s: float | None = _f(None, gt=0.0, doc="stop the simulation after this time")
     base_dir: str = field(default=".", repr=False, compare=False)
 
@@ -217,6 +221,7 @@ class Scenario:
             raise ConfigError(f"robots: duplicate robot name {sorted(dup)[0]!r}")
         _check_links(self)
         _check_names(self)
+        check_mesh_names(self.mesh, names)
 
     def to_dict(self) -> dict:
         return to_dict(self)
