@@ -19,7 +19,11 @@ class LinkFactory:
                     raise ConfigError(f"robots[{i}].uplink: per-robot uplinks are not allowed with "
                                       f"network.medium: shared (the medium has one spec)")
             from netmodels import SharedMedium, parse_link
+            from netmodels.plugins import is_plugin_spec
 
+            if is_plugin_spec(sc.network.uplink):
+                raise ConfigError("network.uplink: a link plugin (plugin:...) models one link; "
+                                  "not allowed with network.medium: shared")
             if parse_link(sc.network.uplink).has_contacts:
                 raise ConfigError("network.uplink: contact windows (contact=, rendezvous=) are "
                                   "per link; not allowed with network.medium: shared")
@@ -28,18 +32,18 @@ class LinkFactory:
                                        scheduling=sc.network.scheduling)
 
     def uplink(self, robot, rng: np.random.Generator):
-        from netmodels import Link
+        from netmodels.plugins import make_link  # a netmodels Link, or a plugin's (issue 17)
 
         if self.medium is not None:
             return self.medium.link(robot.name)
-        return Link(self.env, robot_spec(self.sc.robot_uplink(robot), robot.name), rng,
-                    f"{robot.name}/up")
+        return make_link(self.env, robot_spec(self.sc.robot_uplink(robot), robot.name), rng,
+                         f"{robot.name}/up")
 
     def downlink(self, robot, rng: np.random.Generator):
-        from netmodels import Link
+        from netmodels.plugins import make_link
 
-        return Link(self.env, robot_spec(self.sc.robot_downlink(robot), robot.name), rng,
-                    f"{robot.name}/down")
+        return make_link(self.env, robot_spec(self.sc.robot_downlink(robot), robot.name), rng,
+                         f"{robot.name}/down")
 
 
     def uplink_streams(self, robot, rng: np.random.Generator):
@@ -51,6 +55,11 @@ class LinkFactory:
             link = self.medium.link(robot.name)
             return link, link, link
         from netmodels import SharedMedium
+        from netmodels.plugins import is_plugin_spec
+
+        if is_plugin_spec(self.sc.robot_uplink(robot)):  # one plugin link carries both streams
+            link = self.uplink(robot, rng)
+            return link, link, link
 
         medium = SharedMedium(self.env, robot_spec(self.sc.robot_uplink(robot), robot.name), rng,
                               scheduling="round-robin", name=f"{robot.name}/up")

@@ -85,7 +85,7 @@ def _list(ns: argparse.Namespace) -> int:
     for name in registry.names():
         info = registry.info(name)
         kind = "binary" if info.binary else "float32"
-        print(f"{name:<22} {info.bits:>5} bits  {kind:<8} {info.origin:<24} {info.summary}")
+        print(f"{name:<22} {info.bits:>5} bits  {kind:<8} {info.origin:<28} {info.summary}")
     for name, problem in sorted(registry.problems().items()):
         print(f"{name:<22} unusable: {problem}")
     print("(torchscript:PATH[?binary=true] uses a TorchScript patch network from a file)")

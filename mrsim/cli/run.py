@@ -20,6 +20,8 @@ def add_parser(sub) -> None:
                    help="override any scenario field by dotted path, e.g. server.min_inliers=30")
     p.add_argument("--workers", type=int, help="processes for cold feature extraction")
     p.add_argument("--report", action="store_true", help="also write report.html")
+    p.add_argument("--build-vocab", action="store_true",
+                   help="build the descriptor's vocabulary into the cache first if it has none")
     p.add_argument("--quiet", action="store_true", help="print nothing but errors")
     p.set_defaults(func=_main)
 
@@ -50,6 +52,9 @@ def _main(args) -> int:
     from mrsim.runner import run_scenario
 
     sc = load_scenario(args.scenario, overrides_from_args(args))
+    from mrsim.cli.vocab import ensure_vocabulary  # before any work: none -> one line
+
+    ensure_vocabulary(sc.descriptor, build=args.build_vocab, quiet=args.quiet)
     out = Path(args.out) if args.out else Path("runs") / sc.name
     result = run_scenario(sc, out, quiet=args.quiet, workers=args.workers)
     if args.report:

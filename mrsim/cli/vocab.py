@@ -1,4 +1,6 @@
-"""``mrsim vocab build --descriptor NAME``: train a place-recognition vocabulary offline."""
+"""``mrsim vocab build --descriptor NAME``: train a place-recognition vocabulary offline; and
+:func:`ensure_vocabulary`, what ``mrsim run --build-vocab`` calls for a descriptor that ships
+none (a plugin's, a ``torchscript:`` file's)."""
 
 from __future__ import annotations
 
@@ -33,19 +35,39 @@ def add_parser(subparsers) -> None:
 
 
 def _build(args: argparse.Namespace) -> int:
-    from mrsim.server.vocab_build import build_vocabulary, cache_path, default_settings
-
     overrides = {
         name: getattr(args, name)
         for name in ("branching", "depth", "views_per_image", "seed")
         if getattr(args, name) is not None
     }
-    settings = dataclasses.replace(default_settings(args.descriptor), **overrides)
+    print(build_into(args.descriptor, args.out, **overrides))
+    return 0
+
+
+def build_into(descriptor: str, out: Path | None = None, **overrides) -> str:
+    """Train ``descriptor``'s vocabulary (default settings unless overridden) into ``out`` or
+    the cache (keyed by a plugin's weights digest); returns the line saying what was written."""
+    from mrsim.server.vocab_build import build_vocabulary, cache_path, default_settings
+
+    settings = dataclasses.replace(default_settings(descriptor), **overrides)
     t0 = time.perf_counter()
     vocab = build_vocabulary(settings)
-    path = vocab.save(args.out if args.out is not None else cache_path(settings.descriptor))
-    print(
-        f"wrote {path}: {vocab!r}, trained on {vocab.info['training_descriptors']} descriptors "
-        f"from {vocab.info['training_images']} views in {time.perf_counter() - t0:.1f} s"
-    )
-    return 0
+    path = vocab.save(out if out is not None else cache_path(settings.descriptor))
+    return (f"wrote {path}: {vocab!r}, trained on {vocab.info['training_descriptors']} "
+            f"descriptors from {vocab.info['training_images']} views in "
+            f"{time.perf_counter() - t0:.1f} s")
+
+
+def ensure_vocabulary(descriptor: str, *, build: bool, quiet: bool = False) -> None:
+    """Before a run: the descriptor has a vocabulary (shipped or cached), or ``build`` makes
+    one into the cache; else one VocabularyError naming the command that builds it."""
+    from mrsim.server.vocab_build import load_vocabulary, vocabulary_path
+
+    if vocabulary_path(descriptor) is None:
+        if not build:
+            load_vocabulary(descriptor)  # raises, naming `mrsim vocab build --descriptor ...`
+        if not quiet:
+            print(f"no vocabulary for descriptor '{descriptor}' yet: building it (--build-vocab)")
+        line = build_into(descriptor)
+        if not quiet:
+            print(line)

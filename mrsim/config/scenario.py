@@ -83,11 +83,17 @@ class FeatureSpec:
 
 @dataclass(frozen=True)
 class KeyframeSpec:
-    policy: str = _f("rate", choices=KEYFRAME_POLICIES)
+    policy: str = _f("rate", doc="rate, motion, parallax, or an installed keyframe-policy plugin")
     rate_hz: float = _f(7.0, gt=0.0)
     min_translation_m: float = _f(0.25, min=0.0, doc="motion policy")
     min_rotation_deg: float = _f(15.0, min=0.0, doc="motion policy")
     min_parallax_px: float = _f(20.0, min=0.0, doc="parallax policy: mean flow of window features")
+
+    def validate(self, where: str) -> None:
+        if self.policy not in KEYFRAME_POLICIES:  # plugins (issue 17): names known at run time
+            from mrsim.robot.keyframes import default_policies
+
+            default_policies().check(self.policy)
 
 
 @dataclass(frozen=True)

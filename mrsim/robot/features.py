@@ -104,12 +104,17 @@ def sequence_identity(sequence: Sequence) -> str:
 
 
 def weights_token(descriptor_name: str) -> str | None:
-    """Digest of a CNN descriptor's shipped weights (None for classical descriptors), so
-    retrained weights never reuse features cached with the old ones."""
+    """Digest of a CNN descriptor's shipped weights, or of a plugin's package version and
+    weights (None for classical descriptors), so retrained weights never reuse features cached
+    with the old ones."""
     from descriptors.weights import WEIGHTS_DIR
 
     path = WEIGHTS_DIR / f"{descriptor_name}.pt"
-    return file_token(path) if path.is_file() else None
+    if path.is_file():
+        return file_token(path)
+    from descriptors import default_registry  # plugins, torchscript: files (issue 17)
+
+    return default_registry().info(descriptor_name).digest
 
 
 def _pose_tokens(sequence: Sequence) -> list[str]:

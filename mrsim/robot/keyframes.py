@@ -1,11 +1,38 @@
-"""Keyframe policies: which frames become keyframes (pure functions over the odometry)."""
+"""Keyframe policies: which frames become keyframes (pure functions over the odometry).
+
+Besides the built-in ``rate``, ``motion`` and ``parallax``, installed packages add policies
+through the entry point group ``mrsim.keyframe_policies``: the entry point is a function
+``policy(frames: KeyframeInputs, spec: KeyframeSpec) -> mask`` returning an ``(n,)`` bool mask
+(or sorted frame indices) whose first frame is a keyframe; ``keyframes: {policy: NAME}`` picks
+it, and it may read any field of ``spec`` (``rate_hz``, ``min_translation_m``, ...).
+"""
 
 from __future__ import annotations
 
+import functools
+from collections.abc import Callable
+from dataclasses import dataclass
+
 import numpy as np
 
-from mrsim.config.scenario import KeyframeSpec
-from mrsim.errors import ConfigError
+from mrsim.config.scenario import KEYFRAME_POLICIES, KeyframeSpec
+from mrsim.errors import ConfigError, allowed_list, did_you_mean
+
+POLICY_GROUP = "mrsim.keyframe_policies"
+BUILT_IN = "built-in"
+
+
+@dataclass(frozen=True, eq=False)
+class KeyframeInputs:
+    """What a keyframe policy sees of one robot's replay (n frames)."""
+
+    t_s: np.ndarray  # (n,) frame times, seconds
+    T_odom_body: np.ndarray  # (n, 4, 4) the drifting odometry, body in the odometry frame
+    T_odom_cam: np.ndarray  # (n, 4, 4) the feature camera in the odometry frame
+    K: np.ndarray  # (3, 3) the feature camera's intrinsics
+
+
+Policy = Callable[[KeyframeInputs, KeyframeSpec], np.ndarray]
 
 
 def check_rate(spec: KeyframeSpec, camera_rate_hz: float) -> None:
@@ -76,9 +103,100 @@ def parallax_keyframes(T_odom_cam: np.ndarray, K: np.ndarray, min_parallax_px: f
     return is_kf
 
 
+class PolicyRegistry:
+    """Keyframe-policy plugins by name, with the package each comes from."""
+
+    def __init__(self) -> None:
+        self._policies: dict[str, tuple[Policy, str]] = {}
+        self._problems: dict[str, str] = {}
+
+    def register(self, name: str, policy: Policy, origin: str) -> None:
+        if name in KEYFRAME_POLICIES or name in self._policies:
+            raise ConfigError(f"keyframe policy '{name}' is already registered")
+        self._policies[name] = (policy, origin)
+
+    def add_problem(self, name: str, problem: str) -> None:
+        self._policies.pop(name, None)
+        self._problems[name] = problem
+
+    def names(self) -> list[str]:
+        return sorted(set(KEYFRAME_POLICIES) | set(self._policies))
+
+    def get(self, name: str) -> tuple[Policy, str]:
+        """A plugin policy and its origin (a built-in name or an unknown one raises)."""
+        if name in self._problems:
+            raise ConfigError(f"keyframes.policy: {self._problems[name]}")
+        if name not in self._policies:
+            raise ConfigError(f"keyframes.policy: {name!r} is not allowed"
+                              f"{did_you_mean(name, self.names())}; allowed: "
+                              f"{allowed_list(self.names())}")
+        return self._policies[name]
+
+    def check(self, name: str) -> None:
+        if name not in KEYFRAME_POLICIES:
+            self.get(name)
+
+
+@functools.lru_cache(maxsize=1)
+def default_policies() -> PolicyRegistry:
+    """The installed keyframe-policy plugins (entry point group ``mrsim.keyframe_policies``)."""
+    from descriptors.plugins import find_entry_points, group_by_name
+
+    registry = PolicyRegistry()
+    found, problems = group_by_name(find_entry_points(POLICY_GROUP),
+                                    {n: "the built-in policies" for n in KEYFRAME_POLICIES})
+    for name, problem in problems.items():
+        registry.add_problem(name, f"keyframe policy {problem}")
+    for name, entry in found.items():
+        try:
+            policy = entry.load()
+        except Exception as exc:  # noqa: BLE001 - a broken plugin is one line
+            registry.add_problem(name, f"keyframe policy plugin '{name}' ({entry.package}): "
+                                       f"loading it raised {type(exc).__name__}: {exc}"
+                                       .splitlines()[0])
+            continue
+        if not callable(policy):
+            registry.add_problem(name, f"keyframe policy plugin '{name}' ({entry.package}): "
+                                       f"the entry point gives {type(policy).__name__}, not a "
+                                       f"function")
+            continue
+        registry.register(name, policy, entry.package)
+    return registry
+
+
+def plugin_keyframes(name: str, policy: Policy, origin: str, frames: KeyframeInputs,
+                     spec: KeyframeSpec) -> np.ndarray:
+    """Run a plugin policy and check what it returns: an (n,) bool mask, first frame set."""
+    where = f"keyframe policy plugin '{name}' ({origin})"
+    n = len(frames.t_s)
+    try:
+        out = np.asarray(policy(frames, spec))
+    except Exception as exc:  # noqa: BLE001 - the plugin's bug, reported as one line
+        raise ConfigError(f"{where}: it raised {type(exc).__name__}: {exc}".splitlines()[0]
+                          ) from None
+    if out.dtype == bool and out.shape == (n,):
+        mask = out
+    elif out.ndim == 1 and (out.size == 0 or out.dtype.kind in "iu"):
+        if out.size and (np.any(np.diff(out) <= 0) or out[0] < 0 or out[-1] >= n):
+            raise ConfigError(f"{where}: returned indices that are not increasing within "
+                              f"0..{n - 1}")
+        mask = np.zeros(n, dtype=bool)
+        mask[out.astype(np.int64)] = True
+    else:
+        raise ConfigError(f"{where}: returned shape {out.shape} dtype {out.dtype}; expected a "
+                          f"({n},) bool mask or increasing frame indices")
+    if n and not mask[0]:
+        raise ConfigError(f"{where}: the first frame must be a keyframe")
+    return mask
+
+
 def select_keyframes(spec: KeyframeSpec, t_s: np.ndarray, T_odom_body: np.ndarray,
                      T_B_C: np.ndarray, K: np.ndarray) -> np.ndarray:
     """Indices (into the given frames) of the keyframes."""
+    if spec.policy not in KEYFRAME_POLICIES:
+        policy, origin = default_policies().get(spec.policy)
+        frames = KeyframeInputs(t_s, T_odom_body, T_odom_body @ T_B_C, K)
+        return np.flatnonzero(plugin_keyframes(spec.policy, policy, origin, frames, spec))
     if spec.policy == "rate":
         mask = rate_keyframes(t_s, spec.rate_hz)
     elif spec.policy == "motion":

@@ -175,8 +175,24 @@ def cache_path(descriptor_name: str) -> Path:
     """Where ``mrsim vocab build`` keeps a descriptor's vocabulary in ``$MRSIM_CACHE``."""
     from mrsim.cache import cache_root, key_digest
 
-    d = key_digest({"descriptor": descriptor_name, "format_version": FORMAT_VERSION})
+    key = {"descriptor": descriptor_name, "format_version": FORMAT_VERSION}
+    plugin_digest = _plugin_digest(descriptor_name)
+    if plugin_digest is not None:  # issue 17: a plugin's vocabulary follows its weights
+        key["weights"] = plugin_digest
+    d = key_digest(key)
     return cache_root() / "vocab" / d[:2] / f"{d}.npz"
+
+
+def _plugin_digest(descriptor_name: str) -> str | None:
+    """The digest of a plugin or ``torchscript:`` descriptor's package version and weights
+    (None for the built-in descriptors, whose cache keys stay as they were)."""
+    import descriptors
+    from descriptors.errors import DescriptorError
+
+    try:
+        return descriptors.default_registry().info(descriptor_name).digest
+    except DescriptorError:
+        return None
 
 
 def vocabulary_path(descriptor_name: str) -> Path | None:

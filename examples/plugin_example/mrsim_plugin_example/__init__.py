@@ -1,0 +1,1 @@
+"""Example mrsim plugins (see the README next to pyproject.toml)."""
