@@ -74,14 +74,12 @@ def _pending(prepared) -> list[tuple[object, list[int]]]:
 
 
 def _worker(args) -> int:
-    source, gt, base_dir, data_seed, appearance, descriptor, feature_spec, indices = args
-    from mrsim.data.sources import open_source
+    robot, base_dir, data_seed, appearance, descriptor, feature_spec, indices = args
+    from mrsim.data.sources import open_robot_source
     from mrsim.robot.features import FeatureStore
 
-    kwargs = {"base_dir": base_dir, "seed": data_seed, "appearance": appearance}
-    if gt:
-        kwargs["ground_truth"] = gt
-    store = FeatureStore(open_source(source, **kwargs), descriptor, feature_spec)
+    sequence = open_robot_source(robot, base_dir=base_dir, seed=data_seed, appearance=appearance)
+    store = FeatureStore(sequence, descriptor, feature_spec)
     for i in indices:
         store.get(i)
     return len(indices)
@@ -124,7 +122,7 @@ def prefetch_features(prepared, sc, *, workers: int | None = None, quiet: bool =
         for p, todo in jobs:
             chunks = np.array_split(np.array(todo), max(1, min(len(todo) // 20, workers * 8)))
             for c in chunks:
-                tasks.append((p.spec.source, p.spec.ground_truth, sc.base_dir, sc.data_seed,
+                tasks.append((p.spec, sc.base_dir, sc.data_seed,
                               sc.world.appearance, sc.descriptor, sc.features,
                               [int(x) for x in c]))
         with ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn"),

@@ -35,18 +35,15 @@ class PreparedRobot:
 
 
 def _open_sequences(sc: Scenario) -> list:
-    from mrsim.data.sources import open_source
+    from mrsim.data.sources import open_robot_source
 
     cache: dict[tuple, object] = {}
     out = []
     for r in sc.robots:
-        key = (r.source, r.ground_truth)
+        key = (r.source, r.ground_truth, r.calibration, r.topics)
         if key not in cache:
-            kwargs = {"base_dir": sc.base_dir, "seed": sc.data_seed,
-                      "appearance": sc.world.appearance}
-            if r.ground_truth:
-                kwargs["ground_truth"] = r.ground_truth
-            cache[key] = open_source(r.source, **kwargs)
+            cache[key] = open_robot_source(r, base_dir=sc.base_dir, seed=sc.data_seed,
+                                           appearance=sc.world.appearance)
         out.append(cache[key])
     return out
 

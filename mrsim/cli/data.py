@@ -35,11 +35,17 @@ def add_parser(subparsers) -> None:
 
     info = sub.add_parser(
         "info", help="describe a dataset: counts, calibration, ground truth",
-        description="Describe an EuRoC ASL folder or a synthetic sequence (synthetic:MH_01).",
+        description="Describe an EuRoC ASL folder, a EuRoC-style ROS1/ROS2 bag, or a synthetic "
+                    "sequence (synthetic:MH_01).",
     )
-    info.add_argument("source", metavar="PATH", help="ASL folder, or synthetic:NAME")
+    info.add_argument("source", metavar="PATH", help="ASL folder, rosbag, or synthetic:NAME")
     info.add_argument("--ground-truth", type=Path, default=None, metavar="FILE",
-                      help="TUM or EuRoC CSV ground truth to use instead of the folder's own")
+                      help="TUM or EuRoC CSV ground truth to use instead of the folder's own "
+                           "(or the bag's topic)")
+    info.add_argument("--calibration", type=Path, default=None, metavar="DIR",
+                      help="rosbag: sensor.yaml folder (an ASL mav0; default: EuRoC's values)")
+    info.add_argument("--topic", action="append", default=[], metavar="ROLE=TOPIC",
+                      help="rosbag: topic of cam0, cam1, imu or ground_truth (default EuRoC's)")
     info.add_argument("--seed", type=int, default=0, help="seed of a synthetic source")
     info.add_argument("--appearance", default=None, metavar="NAME",
                       help="appearance of a synthetic source: easy, euroc (default) or hard")
@@ -60,9 +66,22 @@ def _info(args: argparse.Namespace) -> int:
     from mrsim.data.sources import open_source
 
     sequence = open_source(args.source, seed=args.seed, ground_truth=args.ground_truth,
-                           appearance=args.appearance)
+                           appearance=args.appearance, calibration=args.calibration,
+                           topics=_topics(args.topic))
     print("\n".join(info_lines(sequence)))
     return 0
+
+
+def _topics(items: list[str]) -> dict[str, str]:
+    from mrsim.errors import ConfigError
+
+    out = {}
+    for item in items:
+        role, sep, topic = item.partition("=")
+        if not sep or not role.strip() or not topic.strip():
+            raise ConfigError(f"--topic {item!r}: expected ROLE=TOPIC, e.g. cam0=/cam0/image_raw")
+        out[role.strip()] = topic.strip()
+    return out
 
 
 def write_synthetic(name: str, out_dir: Path, *, duration_s: float | None, images: bool,
@@ -127,7 +146,7 @@ def info_lines(sequence) -> list[str]:
     dropped = getattr(sequence, "dropped_rows", {})
     if dropped:
         lines.append("dropped rows  " + ", ".join(f"{k} {v}" for k, v in dropped.items())
-                     + "  (data.csv rows without a PNG)")
+                     + f"  ({getattr(sequence, 'dropped_reason', 'data.csv rows without a PNG')})")
     for label, cam in (("cam0", sequence.cam0), ("cam1", sequence.cam1)):
         if cam is not None:
             lines.append(f"{label}          {_camera_text(cam)}")
@@ -146,6 +165,9 @@ def info_lines(sequence) -> list[str]:
         )
     lines.append(f"depth         {'yes' if sequence.has_depth else 'no'}")
     lines.append("ground truth  " + _ground_truth_text(sequence))
+    describe = getattr(sequence, "describe", None)  # e.g. a rosbag: topics and calibration
+    if describe is not None:
+        lines += describe()
     return lines
 
 
@@ -169,7 +191,8 @@ def _ground_truth_text(sequence) -> str:
     gt = sequence.ground_truth
     offset_s = (gt.t_start_ns - int(sequence.frame_t_ns[0])) * 1e-9
     covered = len(sequence.frames_with_ground_truth())
-    where = getattr(sequence, "ground_truth_path", None)
+    where = getattr(sequence, "ground_truth_origin", None) or getattr(
+        sequence, "ground_truth_path", None)
     return (
         f"{len(gt)} poses, {gt.duration_s:.3f} s, path length {gt.path_length_m:.2f} m, "
         f"starts {offset_s:+.3f} s after the first frame; {covered}/{len(sequence.frame_t_ns)} "

@@ -55,11 +55,26 @@ def _f(default, **meta):
 
 
 @dataclass(frozen=True)
+class TopicSpec:
+    """ROS topics of a rosbag source; unset: EuRoC's (mrsim.data.rosbag.DEFAULT_TOPICS)."""
+
+    cam0: str | None = _f(None, doc="cam0 images (default /cam0/image_raw)")
+    cam1: str | None = _f(None, doc="cam1 images (default /cam1/image_raw)")
+    imu: str | None = _f(None, doc="IMU (default /imu0)")
+    ground_truth: str | None = _f(None, doc="poses (default /leica/position or "
+                                  "/vicon/firefly_sbx/firefly_sbx, whichever the bag has)")
+
+
+@dataclass(frozen=True)
 class RobotSpec:
     name: str
-    source: str = _f("synthetic:MH_01", doc="'synthetic:MH_01' or a path to a EuRoC ASL folder")
+    source: str = _f("synthetic:MH_01", doc="'synthetic:MH_01', a path to a EuRoC ASL folder, "
+                     "or a EuRoC-style ROS1 .bag / ROS2 bag folder")
     start_offset_s: float = _f(0.0, min=0.0, doc="when the robot starts, after the scenario start")
     ground_truth: str | None = _f(None, doc="optional TUM ground-truth file for a real folder")
+    calibration: str | None = _f(None, hash_omit_default=True,
+                                 doc="rosbag: sensor.yaml folder (an ASL mav0); default EuRoC's")
+    topics: TopicSpec = _f(TopicSpec(), hash_omit_default=True, doc="rosbag: topic names")
     uplink: str | None = _f(None, doc="per-robot uplink spec (default: network.uplink)")
     downlink: str | None = _f(None, doc="per-robot downlink spec (default: network.downlink)")
     duration_s: float | None = _f(None, gt=0.0, doc="replay only the first seconds")

@@ -251,8 +251,14 @@ def read_file_list_csv(path: Path) -> tuple[np.ndarray, list[str]]:
 def read_imu(imu_dir: Path) -> ImuData:
     """``imu0/``: ``data.csv`` plus ``sensor.yaml`` (EuRoC's noise values when it is absent)."""
     t_ns, values = read_numeric_csv(imu_dir / "data.csv", 6)
-    yaml_path = imu_dir / "sensor.yaml"
-    extra = {}
+    extra = imu_params_from_yaml(imu_dir / "sensor.yaml")
+    return ImuData(t_ns=t_ns, gyro_rad_s=values[:, 0:3], accel_m_s2=values[:, 3:6], **extra)
+
+
+def imu_params_from_yaml(yaml_path: Path) -> dict:
+    """:class:`ImuData` keyword arguments (noise densities, rate, ``T_B_S``) from an IMU
+    ``sensor.yaml``; empty when the file does not exist (EuRoC's values then apply)."""
+    extra: dict = {}
     if yaml_path.exists():
         data = read_sensor_yaml(yaml_path)
         keys = {
@@ -270,7 +276,7 @@ def read_imu(imu_dir: Path) -> ImuData:
                     raise DatasetError(f"{yaml_path}: field '{key}' must be a number") from None
         if "T_BS" in data:
             extra["T_B_S"] = _matrix_4x4(data, "T_BS", yaml_path)
-    return ImuData(t_ns=t_ns, gyro_rad_s=values[:, 0:3], accel_m_s2=values[:, 3:6], **extra)
+    return extra
 
 
 def read_groundtruth_csv(path: Path) -> Trajectory:

@@ -2,13 +2,16 @@
 
 ``synthetic:MH_01`` renders the embedded machine hall (:mod:`mrsim.data.synth`, imported only
 when asked for); ``euroc:PATH`` or a bare ``PATH`` (relative to ``base_dir``, e.g. the
-scenario's folder) opens an EuRoC ASL folder.
+scenario's folder) opens an EuRoC ASL folder, or a EuRoC-style ROS1/ROS2 bag when ``PATH`` is
+one (a ``.bag`` file, a ROS2 bag folder); ``rosbag:PATH`` insists on a bag.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import re
+from collections.abc import Mapping
 from pathlib import Path
 
 from mrsim.data.types import Sequence
@@ -16,7 +19,8 @@ from mrsim.errors import ConfigError, DatasetError, allowed_list, did_you_mean
 
 SYNTHETIC = "synthetic"
 EUROC = "euroc"
-_KINDS = (SYNTHETIC, EUROC)
+ROSBAG = "rosbag"
+_KINDS = (SYNTHETIC, EUROC, ROSBAG)
 _KIND_PREFIX = re.compile(r"^([A-Za-z][A-Za-z0-9_-]+):(.*)$")
 
 
@@ -51,12 +55,16 @@ def open_source(
     seed: int = 0,
     ground_truth: str | os.PathLike | None = None,
     appearance: str | None = None,
+    calibration: str | os.PathLike | None = None,
+    topics: Mapping[str, str | None] | None = None,
 ) -> Sequence:
-    """A :class:`Sequence` from ``synthetic:NAME``, ``euroc:PATH`` or ``PATH``.
+    """A :class:`Sequence` from ``synthetic:NAME``, ``euroc:PATH``, ``rosbag:PATH`` or ``PATH``.
 
     ``ground_truth`` (a TUM or EuRoC-CSV file, relative to ``base_dir``) replaces an ASL
-    folder's own ground truth; ``seed`` drives the synthetic world's noise and ``appearance``
-    picks how it looks (real folders look as they were recorded).
+    folder's own ground truth (or a bag's ground-truth topic); ``seed`` drives the synthetic
+    world's noise and ``appearance`` picks how it looks (real data looks as it was recorded).
+    ``calibration`` (a ``sensor.yaml`` folder) and ``topics`` (role -> topic name, None for
+    EuRoC's) apply to bags only.
     """
     spec = str(spec).strip()
     kind, rest = EUROC, spec
@@ -67,22 +75,50 @@ def open_source(
         word = match.group(1)
         raise ConfigError(
             f"unknown dataset source kind '{word}' in '{spec}'{did_you_mean(word, _KINDS)} "
-            f"(allowed: '{SYNTHETIC}:NAME', '{EUROC}:PATH' or a path to an ASL folder)"
+            f"(allowed: '{SYNTHETIC}:NAME', '{EUROC}:PATH', '{ROSBAG}:PATH' or a path to an "
+            "ASL folder or a rosbag)"
         )
+    bag_options = {k: v for k, v in (("calibration", calibration), ("topics", topics)) if v}
     if kind == SYNTHETIC:
         if ground_truth is not None:
             raise ConfigError(f"ground_truth applies to ASL folders only, not to '{spec}'")
+        _no_bag_options(bag_options, spec)
         return synthetic_sequence(rest, seed=seed, appearance=appearance)
-
-    from mrsim.data.euroc import EurocSequence
 
     if not rest:
         raise ConfigError(f"dataset source '{spec}' names no folder")
     path = _resolve(rest, base_dir)
     if not path.exists():
-        raise DatasetError(f"dataset folder {path} does not exist (from source '{spec}')")
+        what = "rosbag" if kind == ROSBAG or path.suffix == ".bag" else "dataset folder"
+        raise DatasetError(f"{what} {path} does not exist (from source '{spec}')")
     gt_path = _resolve(ground_truth, base_dir) if ground_truth is not None else None
+    from mrsim.data.rosbag import RosbagSequence, bag_path
+
+    if kind == ROSBAG or bag_path(path) is not None:
+        calib = _resolve(calibration, base_dir) if calibration is not None else None
+        return RosbagSequence(path, topics=topics, calibration=calib, ground_truth=gt_path)
+    _no_bag_options(bag_options, spec)
+    from mrsim.data.euroc import EurocSequence
+
     return EurocSequence(path, ground_truth=gt_path)
+
+
+def open_robot_source(robot, *, base_dir: str | os.PathLike | None = None, seed: int = 0,
+                      appearance: str | None = None) -> Sequence:
+    """The sequence of a scenario's robot (a :class:`~mrsim.config.scenario.RobotSpec`):
+    its ``source`` with its ``ground_truth``, ``calibration`` and ``topics``."""
+    topics = getattr(robot, "topics", None)
+    topics = dataclasses.asdict(topics) if dataclasses.is_dataclass(topics) else topics
+    return open_source(robot.source, base_dir=base_dir, seed=seed, appearance=appearance,
+                       ground_truth=robot.ground_truth or None,
+                       calibration=getattr(robot, "calibration", None) or None,
+                       topics={k: v for k, v in (topics or {}).items() if v is not None})
+
+
+def _no_bag_options(options: dict, spec: str) -> None:
+    if options:
+        names = " and ".join(sorted(options))
+        raise ConfigError(f"{names} apply to rosbag sources only, not to '{spec}'")
 
 
 def _resolve(path: str | os.PathLike, base_dir: str | os.PathLike | None) -> Path:
