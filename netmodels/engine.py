@@ -118,6 +118,23 @@ class _Offsets:
             self._i = need
         return out
 
+    def take_array(self, n: int) -> np.ndarray:
+        """``take(n)`` as a numpy array (the same floats, without a list per block)."""
+        rest = self._buf[self._i:]
+        if n <= len(rest):
+            self._i += n
+            return np.array(rest[:n], dtype=float)
+        parts = [np.array(rest, dtype=float)]
+        need = n - len(rest)
+        while need > 0:
+            block, self._z = jitter_offsets_s(self._rng, 512, self._jitter_s, self._dist,
+                                              self._corr, self._z)
+            parts.append(block[:need])
+            self._i = min(need, 512)
+            need -= 512
+        self._buf = block.tolist()  # the last block, partly used
+        return np.concatenate(parts)
+
 
 class _Port:
     __slots__ = (
@@ -318,6 +335,28 @@ class Engine:
     @property
     def round_robin(self) -> bool:
         return self._rr
+
+    # -- bulk replay (netmodels.bulk) -----------------------------------------------------------
+
+    @property
+    def bulk_capable(self) -> bool:
+        """One port, FIFO, datagram, no trace and no down windows: every packet's timing follows
+        from the arrivals alone, so a whole trace can be worked out at once."""
+        return not self._general and self._plain and len(self._ports) == 1
+
+    def bulk_fates(self, port: int, n: int) -> tuple[list[int], np.ndarray | None]:
+        """The next ``n`` transmissions of ``port``: the indices of the lost ones and their
+        jitter offsets in seconds (None without jitter), drawn exactly as packet by packet."""
+        lost = self._ports[port].losses_in(n)
+        return lost, (self._jit.take_array(n) if self._jit is not None else None)
+
+    @property
+    def latency_s(self) -> float:
+        return self._latency
+
+    @property
+    def reorder(self) -> bool:
+        return self._reorder
 
     # -- queries --------------------------------------------------------------------------------
 

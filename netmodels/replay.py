@@ -11,18 +11,41 @@ import csv
 import io
 import math
 from collections.abc import Callable, Sequence
-from itertools import pairwise
+from itertools import chain
 from pathlib import Path
 
 import numpy as np
 
+from netmodels.bulk import replay_bulk
 from netmodels.engine import DELIVERED, NCOL, REASON, T_EVENT, Engine
 from netmodels.errors import NetmodelsError
 from netmodels.spec import LinkSpec, parse_link
 
 
-def _validated(sends: Sequence[tuple[float, int]]) -> tuple[list[float], list[int]]:
-    arr = np.asarray(sends, dtype=float) if len(sends) else np.zeros((0, 2))
+METHODS = ("auto", "engine", "bulk")
+
+
+def _as_arrays(sends) -> np.ndarray:
+    """``sends`` as an (N, 2) float array; a list of pairs is read without numpy's slow generic
+    conversion when every item is a pair of numbers."""
+    if isinstance(sends, np.ndarray):
+        return sends.astype(float, copy=False) if sends.size else np.zeros((0, 2))
+    if isinstance(sends, list) and sends:
+        try:
+            if set(map(len, sends)) == {2}:
+                return np.fromiter(chain.from_iterable(sends), float,
+                                   2 * len(sends)).reshape(-1, 2)
+        except (TypeError, ValueError):
+            pass  # not pairs of numbers: numpy's conversion below gives the error
+    try:
+        return np.asarray(sends, dtype=float) if len(sends) else np.zeros((0, 2))
+    except (TypeError, ValueError) as exc:
+        raise NetmodelsError(f"sends: expected a sequence of (t_send_s, size_bytes) pairs of "
+                             f"numbers ({exc})") from None
+
+
+def _validated(sends) -> tuple[np.ndarray, np.ndarray]:
+    arr = _as_arrays(sends)
     if arr.ndim != 2 or arr.shape[1] != 2:
         raise NetmodelsError(f"sends: expected a sequence of (t_send_s, size_bytes) pairs, got "
                              f"an array of shape {arr.shape}")
@@ -36,46 +59,76 @@ def _validated(sends: Sequence[tuple[float, int]]) -> tuple[list[float], list[in
         i = int(np.flatnonzero(bad_s)[0])
         raise NetmodelsError(f"sends[{i}]: size_bytes={float(size[i]):g} must be a whole number "
                              f">= 0")
-    return t.tolist(), size.astype(np.int64).tolist()
+    return t, size.astype(np.int64)
 
 
-def simulate_trace(spec: LinkSpec | str, sends: Sequence[tuple[float, int]], seed: int = 0, *,
-                   distance_m: float | Callable[[float], float] | None = None
-                   ) -> list[float | None]:
+def simulate_trace(spec: LinkSpec | str, sends: Sequence[tuple[float, int]] | np.ndarray,
+                   seed: int = 0, *, distance_m: float | Callable[[float], float] | None = None,
+                   method: str = "auto") -> list[float | None]:
     """Per message (in the order given), its delivery time in seconds, or None if it was lost.
 
-    ``sends`` holds ``(t_send_s, size_bytes)``; messages sent at the same time keep their order.
-    ``distance_m`` (a number, or a function of the send time) feeds a ``pathloss`` spec.
+    ``sends`` holds ``(t_send_s, size_bytes)`` (a sequence of pairs or an (N, 2) array); messages
+    sent at the same time keep their order. ``distance_m`` (a number, or a function of the send
+    time) feeds a ``pathloss`` spec.
+
+    ``method``: ``auto`` replays a plain FIFO datagram link (no ``reliable``, ``trace=``,
+    ``outage=``, contact windows or distance function) whose queue this trace never overflows in
+    bulk with numpy (``netmodels.bulk``), anything else packet by packet (``engine``); both
+    give identical results. ``engine`` forces the packet-by-packet replay, ``bulk`` the bulk one
+    (an error where it does not apply).
     """
+    if method not in METHODS:
+        raise NetmodelsError(f"method={method!r}: unknown; allowed: {', '.join(METHODS)}")
     spec = parse_link(spec) if isinstance(spec, str) else spec
-    times, sizes = _validated(sends)
-    order = range(len(times))
-    if any(b < a for a, b in pairwise(times)):
-        order = np.argsort(np.asarray(times), kind="stable").tolist()
+    t, sizes = _validated(sends)
+    order = None
+    if len(t) > 1 and (t[1:] < t[:-1]).any():
+        order = np.argsort(t, kind="stable")
+        t, sizes = t[order], sizes[order]
     if distance_m is not None and spec.pathloss is None:
         raise NetmodelsError(f"distance_m needs a pathloss=... spec (got {spec})")
     engine = Engine(spec, np.random.default_rng(seed), record_queue=False)
     port = engine.add_port()
-    submit = engine.submit
-    if distance_m is None:
-        for i in order:
-            submit(times[i], port, sizes[i])
-    else:
-        fixed = not callable(distance_m)
-        if fixed:
-            engine.set_distance_m(port, float(distance_m))
-        for i in order:
-            if not fixed:
-                engine.advance(times[i])
-                engine.set_distance_m(port, float(distance_m(times[i])))
-            submit(times[i], port, sizes[i])
-    engine.advance(math.inf)
-    data = engine.log.data
-    out: list[float | None] = [None] * len(times)
-    for row, i in enumerate(order):
-        if data[row * NCOL + REASON] == DELIVERED:
-            out[i] = data[row * NCOL + T_EVENT]
+    if distance_m is not None and not callable(distance_m):
+        engine.set_distance_m(port, float(distance_m))
+    if not len(t):
+        return []
+    fates = None
+    if method != "engine" and engine.bulk_capable and not callable(distance_m):
+        fates = replay_bulk(engine, port, t, sizes)
+    if fates is None:
+        if method == "bulk":
+            raise NetmodelsError(f"method='bulk': does not apply to {spec} with this trace "
+                                 f"(it needs a plain FIFO datagram link whose queue never "
+                                 f"overflows and no distance function)")
+        fates = _replay_engine(engine, port, t, sizes, distance_m)
+    t_event, delivered = fates
+    if order is not None:  # back to the order given
+        back = np.argsort(order)
+        t_event, delivered = t_event[back], delivered[back]
+    out: list[float | None] = t_event.tolist()
+    for i in np.flatnonzero(~delivered).tolist():
+        out[i] = None
     return out
+
+
+def _replay_engine(engine: Engine, port: int, t: np.ndarray, sizes: np.ndarray,
+                   distance_m: float | Callable[[float], float] | None
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """``(t_event_s, delivered)`` per message, packet by packet."""
+    times, sizes_l = t.tolist(), sizes.tolist()
+    submit = engine.submit
+    if callable(distance_m):
+        for ti, size in zip(times, sizes_l):
+            engine.advance(ti)
+            engine.set_distance_m(port, float(distance_m(ti)))
+            submit(ti, port, size)
+    else:
+        for ti, size in zip(times, sizes_l):
+            submit(ti, port, size)
+    engine.advance(math.inf)
+    table = np.frombuffer(engine.log.data, dtype=float).reshape(-1, NCOL)
+    return table[:, T_EVENT].copy(), table[:, REASON] == DELIVERED
 
 
 # -- CSV ---------------------------------------------------------------------------------------
