@@ -1,13 +1,19 @@
 """Speed of the link models (prints figures; not a test).
 
-1. ``simulate_trace`` packets per second on one core (CPU time), for several specs and message
-   sizes. Target: >= 200,000 packets/s.
+1. ``simulate_trace`` packets per second on one core (CPU time), before and after the bulk
+   replay: ``engine`` is the packet-by-packet replay (what every spec used before the bulk path;
+   ``method="engine"``), ``auto`` what ``simulate_trace`` does by default (bulk with numpy where
+   the link is a plain FIFO datagram link whose queue never overflows, else the engine). Target:
+   >= 1,000,000 packets/s for single-packet messages on an unlimited or large queue, and the
+   general path (reliable, an overflowing queue, ...) no slower than the engine. Both methods
+   give identical results (tests/netmodels/test_bulk.py); the bench checks that too.
 2. A SimPy world of 10 robots sending ~30 kB keyframe messages at 7 Hz: run time (CPU, which a
-   busy shared machine disturbs less than wall time) with real links compared with unlimited links. Target: links add < 20 %. Measured twice: with bare robot
-   processes (the link is then almost all the work there is) and with robots that build each
-   message's bytes, as mrsim's robots do (encoding a keyframe).
+   busy shared machine disturbs less than wall time) with real links compared with unlimited
+   links. Target: links add < 20 %. Measured twice: with bare robot processes (the link is then
+   almost all the work there is) and with robots that build each message's bytes, as mrsim's
+   robots do (encoding a keyframe).
 
-    python benchmarks/bench_netmodels.py [--quick]
+    python benchmarks/bench_netmodels.py [--quick] [--trace-only]
 """
 
 from __future__ import annotations
@@ -24,11 +30,13 @@ TRACE_SPECS = [
     "unlimited",
     "10Mbps,50ms",
     "10Mbps,50ms,1%-loss,queue=64KB",
-    "10Mbps,50ms,10ms-jitter,1%-loss,queue=64KB",
+    "10Mbps,50ms,10ms-jitter,1%-loss,queue=1000pkts",
     "10Mbps,50ms,ge-loss:p=1%:r=30%",
     "lte",
     "10Mbps,50ms,1%-loss,reliable",
 ]
+SIZE_SPECS = ["unlimited", "10Mbps,50ms,1%-loss", "10Mbps,50ms,10ms-jitter,1%-loss,queue=1000pkts"]
+ENGINE_MAX_PACKETS = 400_000  # the engine's rate does not depend on the trace length beyond this
 
 WORLD_LINKS = [
     "2Mbps,20ms,5ms-jitter,1%-loss,queue=64KB",
@@ -49,20 +57,60 @@ def _best(fn, repeat: int) -> tuple[float, float]:
     return best_cpu, best_wall
 
 
-def bench_trace(n_packets: int, repeat: int) -> None:
-    print(f"simulate_trace, {n_packets} packets per run, best of {repeat} (CPU time, one core)")
-    print(f"  {'spec':46s} {'msg bytes':>9s} {'packets/s':>12s} {'messages/s':>11s}")
-    rng = np.random.default_rng(0)
+def _sends(spec_text: str, size: int, n: int, load: float = 0.7) -> list[tuple[float, int]]:
+    """``n`` messages of ``size`` bytes, Poisson arrivals at ``load`` of the link's rate."""
+    spec = parse_link(spec_text)
+    per_msg = max(1, -(-size // spec.payload_per_packet_bytes))
+    rate = spec.rate_bps or 1e7
+    gaps = np.random.default_rng(0).exponential((size + 42 * per_msg) * 8 / rate / load, n)
+    return list(zip(np.cumsum(gaps).tolist(), [size] * n))
+
+
+def _rates(text: str, sends, repeat: int) -> tuple[float, float | None, str]:
+    """``(auto packets/s, engine packets/s or None, path auto took)``; checks both agree."""
+    spec = parse_link(text)
+    per_msg = max(1, -(-sends[0][1] // spec.payload_per_packet_bytes))
+    n_pkts = len(sends) * per_msg
+    auto_cpu, _ = _best(lambda: simulate_trace(spec, sends), repeat)
+    try:
+        simulate_trace(spec, sends[:1000], method="bulk")
+        simulate_trace(spec, sends, method="bulk")
+        path = "bulk"
+    except Exception:  # noqa: BLE001 - the bulk path does not apply: auto used the engine
+        path = "engine"
+    engine = None
+    if n_pkts <= ENGINE_MAX_PACKETS:
+        engine_cpu, _ = _best(lambda: simulate_trace(spec, sends, method="engine"), repeat)
+        engine = n_pkts / engine_cpu
+        if simulate_trace(spec, sends, 7) != simulate_trace(spec, sends, 7, method="engine"):
+            raise SystemExit(f"{text}: auto and engine disagree")
+    return n_pkts / auto_cpu, engine, path
+
+
+def _row(text: str, size: int, n: int, repeat: int) -> None:
+    auto, engine, path = _rates(text, _sends(text, size, n), repeat)
+    per_msg = max(1, -(-size // parse_link(text).payload_per_packet_bytes))
+    eng = f"{engine:12,.0f}" if engine else f"{'(skipped)':>12s}"
+    speedup = f"{auto / engine:7.1f}x" if engine else f"{'':8s}"
+    print(f"  {text:48s} {size:6d} {n * per_msg:9,d} {eng} {auto:12,.0f} {speedup} {path}")
+
+
+def bench_trace(n_packets: int, sizes_n: tuple[int, ...], repeat: int) -> None:
+    head = (f"  {'spec':48s} {'bytes':>6s} {'packets':>9s} {'engine p/s':>12s} "
+            f"{'auto p/s':>12s} {'speed-up':>8s} path")
+    print(f"simulate_trace: packets per second, CPU time of one core, best of {repeat}; "
+          f"Poisson sends at load 0.7; engine = packet by packet (before), auto = default (after)")
+    print("\nsingle-packet (100 B) messages, several trace lengths")
+    print(head)
+    for text in SIZE_SPECS:
+        for n in sizes_n:
+            _row(text, 100, n, repeat)
+    print(f"\nevery spec, {n_packets:,d} packets per trace")
+    print(head)
     for size in (100, 30_000):
-        per_msg = max(1, -(-size // 1472))
-        n = max(1, n_packets // per_msg)
         for text in TRACE_SPECS:
-            spec = parse_link(text)
-            rate = spec.rate_bps or 1e7
-            gaps = rng.exponential((size + 42 * per_msg) * 8 / rate / 0.7, n)  # load 0.7
-            sends = list(zip(np.cumsum(gaps).tolist(), [size] * n))
-            cpu, _ = _best(lambda spec=spec, sends=sends: simulate_trace(spec, sends), repeat)
-            print(f"  {text:46s} {size:9d} {n * per_msg / cpu:12,.0f} {n / cpu:11,.0f}")
+            per_msg = max(1, -(-size // parse_link(text).payload_per_packet_bytes))
+            _row(text, size, max(1, n_packets // per_msg), repeat)
 
 
 def _world(link_text: str | None, duration_s: float, encode: bool, shared: bool = False) -> int:
@@ -122,9 +170,14 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--quick", action="store_true", help="smaller runs")
+    ap.add_argument("--trace-only", action="store_true", help="only simulate_trace")
     args = ap.parse_args()
-    bench_trace(100_000 if args.quick else 400_000, 2 if args.quick else 3)
-    bench_world(60.0 if args.quick else 300.0, 2 if args.quick else 3)
+    if args.quick:
+        bench_trace(100_000, (10_000, 100_000), 2)
+    else:
+        bench_trace(400_000, (10_000, 100_000, 1_000_000), 3)
+    if not args.trace_only:
+        bench_world(60.0 if args.quick else 300.0, 2 if args.quick else 3)
 
 
 if __name__ == "__main__":

@@ -17,6 +17,8 @@ import numpy as np
 from netmodels.engine import Engine
 from netmodels.fifo import fifo_departures_s
 
+PROBE_MESSAGES = 512  # a limited queue is first checked on this many messages
+
 
 def _packets(sizes: np.ndarray, per: int, overhead: int
              ) -> tuple[np.ndarray, np.ndarray | None]:
@@ -63,27 +65,42 @@ def _overflows(engine: Engine, t: np.ndarray, start: np.ndarray, wire: np.ndarra
     return False
 
 
+def _timing(engine: Engine, port: int, t: np.ndarray, sizes: np.ndarray
+            ) -> tuple[np.ndarray, np.ndarray | None, np.ndarray] | None:
+    """``(wire bytes, first packets, end_s)`` per packet, or None if the queue overflows."""
+    spec = engine.spec
+    wire, first = _packets(sizes, spec.payload_per_packet_bytes, spec.overhead_bytes)
+    rate = engine.port_rate_bps(port)
+    if rate is None:  # nothing ever waits: every packet leaves when its message is offered
+        if first is None:
+            return wire, first, t
+        return wire, first, np.repeat(t, np.diff(np.append(first, len(wire))))
+    arrival = t if first is None else np.full(len(wire), -np.inf)
+    if first is not None:
+        arrival[first] = t
+    start, ends = fifo_departures_s(arrival, wire * 8.0 / rate, engine.busy_until_s())
+    limited = spec.queue_bytes is not None or spec.queue_packets is not None
+    if limited and _overflows(engine, t, start, wire, first):
+        return None
+    return wire, first, ends
+
+
 def replay_bulk(engine: Engine, port: int, t: np.ndarray, sizes: np.ndarray
                 ) -> tuple[np.ndarray, np.ndarray] | None:
     """``(t_event_s, delivered)`` per message (``t`` non-decreasing, ``sizes`` whole bytes), or
     None when the queue would overflow (nothing has been drawn from the engine's streams then).
     ``engine`` must be fresh and ``bulk_capable``."""
     spec = engine.spec
-    per = spec.payload_per_packet_bytes
-    wire, first = _packets(sizes, per, spec.overhead_bytes)
-    msg_of = None if first is None else np.repeat(np.arange(len(t)), np.diff(
-        np.append(first, len(wire))))
-    rate = engine.port_rate_bps(port)
-    if rate is None:  # nothing ever waits: every packet leaves when its message is offered
-        ends = t if msg_of is None else t[msg_of]
-    else:
-        arrival = t if first is None else np.full(len(wire), -np.inf)
-        if first is not None:
-            arrival[first] = t
-        start, ends = fifo_departures_s(arrival, wire * 8.0 / rate, engine.busy_until_s())
-        limited = spec.queue_bytes is not None or spec.queue_packets is not None
-        if limited and _overflows(engine, t, start, wire, first):
+    limited = spec.queue_bytes is not None or spec.queue_packets is not None
+    if limited and len(t) > PROBE_MESSAGES and engine.port_rate_bps(port) is not None:
+        # an overflow early in the trace is found at a fraction of the cost (the first
+        # messages' timing does not depend on the later ones), and the engine takes over
+        if _timing(engine, port, t[:PROBE_MESSAGES], sizes[:PROBE_MESSAGES]) is None:
             return None
+    timing = _timing(engine, port, t, sizes)
+    if timing is None:
+        return None
+    wire, first, ends = timing
     lost, offsets = engine.bulk_fates(port, len(wire))
     lost_pkt = np.zeros(len(wire), dtype=bool)
     lost_pkt[lost] = True

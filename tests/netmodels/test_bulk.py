@@ -140,3 +140,11 @@ def test_jitter_offsets_in_one_block_equal_one_by_one():
     bulk = a.bulk_fates(0, 1300)[1]
     one_by_one = [b.bulk_fates(0, 1)[1][0] for _ in range(1300)]
     assert bulk.tolist() == one_by_one
+
+
+def test_an_overflow_late_in_a_long_trace_is_found():
+    """Past the probe of the first messages: the full check still sends it to the engine."""
+    sends = [(i * 0.01, 100) for i in range(1000)] + [(10.0, 1000)] * 5
+    assert simulate_trace("1Mbps,queue=2pkts", sends)[-5:][3:] == [None, None]
+    with pytest.raises(NetmodelsError, match="does not apply"):
+        simulate_trace("1Mbps,queue=2pkts", sends, method="bulk")
