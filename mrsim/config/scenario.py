@@ -25,6 +25,7 @@ from typing import Any, Mapping
 
 from mrsim.config.schema import build, field_paths, set_dotted, to_dict
 from mrsim.decentral.spec import ARCHITECTURES, MeshSpec, check_mesh_names
+from mrsim.decentral.spec import ARCHITECTURES, MeshSpec, check_mesh_names
 from mrsim.errors import ConfigError, did_you_mean
 
 SEND_POLICIES = ("fifo", "drop-oldest", "latest-only")
@@ -230,6 +231,9 @@ class Scenario:
     architecture: str = _f("centralised", choices=ARCHITECTURES, hash_omit_default=True,
                            doc="centralised: one server; decentralised: robots over a mesh")
     mesh: MeshSpec = _f(MeshSpec(), hash_omit_default=True)
+    architecture: str = _f("centralised", choices=ARCHITECTURES, hash_omit_default=True,
+                           doc="centralised: one server; decentralised: robots over a mesh")
+    mesh: MeshSpec = _f(MeshSpec(), hash_omit_default=True)
     duration_s: float | None = _f(None, gt=0.0, doc="stop the simulation after this time")
     base_dir: str = field(default=".", repr=False, compare=False)
 
@@ -243,6 +247,7 @@ class Scenario:
         _check_links(self)
         _check_names(self)
         check_mesh_names(self.mesh, names)
+        check_mesh_names(self.mesh, names)
 
     def to_dict(self) -> dict:
         return to_dict(self)
@@ -254,6 +259,8 @@ class Scenario:
         data = to_dict(self, for_hash=True)
         if self.world.appearance == LEGACY_APPEARANCE or not self.uses_synthetic_world:
             data.pop("world")
+        if self.architecture == "centralised":  # the mesh changes nothing then
+            data.pop("mesh", None)
         blob = json.dumps(data, sort_keys=True, separators=(",", ":"))
         return hashlib.sha256(blob.encode()).hexdigest()[:16]
 
