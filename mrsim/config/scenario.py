@@ -25,7 +25,6 @@ from typing import Any, Mapping
 
 from mrsim.config.schema import build, field_paths, set_dotted, to_dict
 from mrsim.decentral.spec import ARCHITECTURES, MeshSpec, check_mesh_names
-from mrsim.decentral.spec import ARCHITECTURES, MeshSpec, check_mesh_names
 from mrsim.errors import ConfigError, did_you_mean
 
 SEND_POLICIES = ("fifo", "drop-oldest", "latest-only")
@@ -231,9 +230,6 @@ class Scenario:
     architecture: str = _f("centralised", choices=ARCHITECTURES, hash_omit_default=True,
                            doc="centralised: one server; decentralised: robots over a mesh")
     mesh: MeshSpec = _f(MeshSpec(), hash_omit_default=True)
-    architecture: str = _f("centralised", choices=ARCHITECTURES, hash_omit_default=True,
-                           doc="centralised: one server; decentralised: robots over a mesh")
-    mesh: MeshSpec = _f(MeshSpec(), hash_omit_default=True)
     duration_s: float | None = _f(None, gt=0.0, doc="stop the simulation after this time")
     base_dir: str = field(default=".", repr=False, compare=False)
 
@@ -246,7 +242,6 @@ class Scenario:
             raise ConfigError(f"robots: duplicate robot name {sorted(dup)[0]!r}")
         _check_links(self)
         _check_names(self)
-        check_mesh_names(self.mesh, names)
         check_mesh_names(self.mesh, names)
 
     def to_dict(self) -> dict:
