@@ -94,20 +94,42 @@ def _progress(total: int, quiet: bool):
                 leave=False)
 
 
-def prefetch_features(prepared, sc, *, workers: int | None = None, quiet: bool = True) -> int:
+class _Both:
+    """The tqdm bar (or None) and an ``on_progress(done, total)`` callback, updated together."""
+
+    def __init__(self, bar, on_progress, total: int):
+        self._bar, self._cb, self._total, self._done = bar, on_progress, total, 0
+        on_progress(0, total)
+
+    def update(self, n: int) -> None:
+        self._done += n
+        if self._bar is not None:
+            self._bar.update(n)
+        self._cb(self._done, self._total)
+
+    def close(self) -> None:
+        if self._bar is not None:
+            self._bar.close()
+
+
+def prefetch_features(prepared, sc, *, workers: int | None = None, quiet: bool = True,
+                      on_progress=None) -> int:
     """Extract every uncached keyframe's features; returns how many were extracted.
 
     ``workers`` processes (default ``$MRSIM_WORKERS``, else up to 4 cores) share a cold cache's
-    work; in a daemonic process or a Dask worker there is one, this process."""
+    work; in a daemonic process or a Dask worker there is one, this process. ``on_progress(done,
+    total)``, if given, is called before the first keyframe and after each one (or each chunk)."""
     jobs = _pending(prepared)
     total = sum(len(t) for _, t in jobs)
     if total == 0:
         return 0
+    bar = _progress(total, quiet)
+    if on_progress is not None:
+        bar = _Both(bar, on_progress, total)
     if not nested_processes_allowed():
         workers = 1
     elif workers is None:
         workers = int(os.environ.get("MRSIM_WORKERS", 0)) or min(os.cpu_count() or 1, 4)
-    bar = _progress(total, quiet)
     if workers <= 1 or total < MIN_POOL_KEYFRAMES:
         for p, todo in jobs:
             for i in todo:

@@ -104,27 +104,39 @@ def spawn_rngs(seed: int, n_robots: int) -> tuple[list[dict], dict]:
 
 
 def run_scenario(sc: Scenario, out_dir: str | Path | None = None, *, quiet: bool = True,
-                 workers: int | None = None) -> RunResult:
+                 workers: int | None = None, feedback=None) -> RunResult:
+    """``feedback``: a ``mrsim.feedback.Feedback`` for stage and progress lines (default none)."""
     from mrsim.evaluate import evaluate
+    from mrsim.feedback import Feedback
     from mrsim.prefetch import prefetch_features
     from mrsim.world import simulate
 
+    fb = feedback if feedback is not None else Feedback.silent()
     wall0 = time.perf_counter()
     robot_rngs, server_rngs = spawn_rngs(sc.seed, len(sc.robots))
-    prepared = prepare_robots(sc, robot_rngs)
-    prefetch_features(prepared, sc, workers=workers, quiet=quiet)
-    if sc.architecture == "decentralised":  # no server: robots over a mesh (mrsim.decentral)
-        from mrsim.decentral.run import simulate_and_evaluate, write_decentral_files
+    prepared = prepare_robots(sc, robot_rngs)  # user errors in the sources surface here
+    n_kf = sum(len(p.keyframes) for p in prepared)
+    fb.stage(f"{len(prepared)} robots ready ({', '.join(r.source for r in sc.robots)}): "
+             f"{sum(len(p.frames) for p in prepared)} frames, {n_kf} keyframes")
+    progress = fb.counter(f"features ({sc.descriptor}, rendering + describing)", "keyframes",
+                          note=f" of {n_kf} not in the cache")
+    if not prefetch_features(prepared, sc, workers=workers, quiet=quiet, on_progress=progress):
+        fb.stage(f"features ({sc.descriptor}): all {n_kf} keyframes in the cache")
+    data_s = max(float(p.t_data_s[-1] - p.t_data_s[0]) for p in prepared)
+    with fb.working(f"simulating {len(prepared)} robots over {data_s:.0f} s of data"):
+        if sc.architecture == "decentralised":  # no server: robots over a mesh (mrsim.decentral)
+            from mrsim.decentral.run import simulate_and_evaluate, write_decentral_files
 
-        sim, result = simulate_and_evaluate(sc, prepared, robot_rngs, server_rngs, wall0)
-        if out_dir is not None:
-            write_decentral_files(Path(out_dir), sim)
-    else:
-        sim = simulate(sc, prepared, robot_rngs, server_rngs)
-        result = evaluate(sc, prepared, sim, wall0)
+            sim, result = simulate_and_evaluate(sc, prepared, robot_rngs, server_rngs, wall0)
+            if out_dir is not None:
+                write_decentral_files(Path(out_dir), sim)
+        else:
+            sim = simulate(sc, prepared, robot_rngs, server_rngs)
+            result = evaluate(sc, prepared, sim, wall0)
     if out_dir is not None:
         from mrsim.outputs import write_run
 
+        fb.stage(f"writing {out_dir}")
         write_run(Path(out_dir), sc, prepared, sim, result)
         result.out_dir = Path(out_dir)
     return result

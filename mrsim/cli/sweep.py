@@ -31,6 +31,9 @@ def add_parser(subparsers) -> None:
                              "that this sweep also has are reused)")
     parser.add_argument("--dry-run", action="store_true",
                         help="list the runs and which are finished; run nothing")
+    parser.add_argument("--quiet", action="store_true",
+                        help="no progress bar or progress lines (the closing summary and the "
+                             "failures are still printed)")
     parser.set_defaults(func=_sweep)
 
 
@@ -55,8 +58,14 @@ def _sweep(args: argparse.Namespace) -> int:
         return _dry_run(plan, args.out)
     from mrsim.experiments.executor import run_sweep
 
-    report = run_sweep(plan, args.out, workers=args.workers, scheduler=args.scheduler,
-                       force=args.force, scheduler_wait_s=args.scheduler_wait)
+    import contextlib
+    import os
+
+    # --quiet: the progress lines go nowhere (None: stderr)
+    with open(os.devnull, "w") if args.quiet else contextlib.nullcontext() as lines:
+        report = run_sweep(plan, args.out, workers=args.workers, scheduler=args.scheduler,
+                           force=args.force, scheduler_wait_s=args.scheduler_wait,
+                           progress=lines)
     again = f" ({report.stale} of them again: assets changed)" if report.stale else ""
     print(f"sweep {plan.spec.name}: {report.total} runs — {report.finished} finished now{again}, "
           f"{report.skipped} already finished, {len(report.failed)} failed "
