@@ -45,7 +45,8 @@ Semantics
   independent streams for jitter and for each sender's loss); same spec and seed, same result.
   ``simulate_trace(spec, sends, seed)`` equals a ``Link`` given ``numpy.random.default_rng(seed)``.
 
-Spec strings: see ``netmodels.spec``; presets: ``netmodels.presets``.
+Spec strings: see ``netmodels.grammar`` (the model: ``netmodels.linkspec``; both through
+``netmodels.spec``); presets: ``netmodels.presets`` (their data: ``netmodels.preset_table``).
 """
 
 from netmodels.errors import NetmodelsError

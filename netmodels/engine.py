@@ -36,7 +36,7 @@ from netmodels.maths import (
     rto_update,
     skip_outages,
 )
-from netmodels.spec import GilbertElliottLoss, LinkSpec
+from netmodels.linkspec import GilbertElliottLoss, LinkSpec
 
 _INF = math.inf
 _NAN = math.nan

@@ -19,7 +19,8 @@ import numpy as np
 from netmodels.bulk import replay_bulk
 from netmodels.engine import DELIVERED, NCOL, REASON, T_EVENT, Engine
 from netmodels.errors import NetmodelsError
-from netmodels.spec import LinkSpec, parse_link
+from netmodels.grammar import parse_link
+from netmodels.linkspec import LinkSpec
 
 
 METHODS = ("auto", "engine", "bulk")

@@ -18,8 +18,9 @@ import numpy as np
 
 from netmodels.engine import DELIVERED, REASONS, T_LEFT, Engine, MessageLog
 from netmodels.errors import NetmodelsError
+from netmodels.grammar import parse_link
+from netmodels.linkspec import LinkSpec
 from netmodels.maths import message_wire_bytes
-from netmodels.spec import LinkSpec, parse_link
 
 _INF = math.inf
 _TIME_EPS_S = 1e-9

@@ -17,8 +17,9 @@ from typing import Any
 import numpy as np
 
 from netmodels.errors import NetmodelsError
+from netmodels.grammar import parse_link
+from netmodels.linkspec import LinkSpec
 from netmodels.simlink import Delivery, Link
-from netmodels.spec import LinkSpec, parse_link
 
 
 class Route:
