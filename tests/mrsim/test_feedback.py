@@ -89,3 +89,21 @@ def test_a_sweep_without_a_finished_run_says_it_is_still_running():
     n = len(lines)
     time.sleep(0.15)
     assert len(out.getvalue().splitlines()) == n  # closed: no more lines
+
+
+def test_cli_sweep_prints_progress_lines_on_a_pipe_and_none_with_quiet(tmp_path, monkeypatch,
+                                                                      capsys):
+    from mrsim.cli import main
+    from mrsim.experiments import executor
+    from tests.mrsim.test_sweep_support import fake_runner, write_sweep
+
+    monkeypatch.setattr(executor, "scenario_runner", fake_runner)
+    grid = "base: tiny.yaml\naxes:\n  link: [64kbps, unlimited]\n  seed: [1]\n"
+    sweep = write_sweep(tmp_path / "def", grid)
+    assert main(["sweep", str(sweep), "--out", str(tmp_path / "a"), "--workers", "1"]) == 0
+    err = capsys.readouterr().err  # pytest's capture is not a terminal
+    assert "sweep: 2 runs, 0 already finished, 2 to run" in err and "[2/2] ok" in err
+    assert main(["sweep", str(sweep), "--out", str(tmp_path / "b"), "--workers", "1",
+                 "--quiet"]) == 0
+    out = capsys.readouterr()
+    assert out.err == "" and "2 finished now" in out.out
