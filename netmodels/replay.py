@@ -81,6 +81,9 @@ def simulate_trace(spec: LinkSpec | str, sends: Sequence[tuple[float, int]] | np
     if method not in METHODS:
         raise NetmodelsError(f"method={method!r}: unknown; allowed: {', '.join(METHODS)}")
     spec = parse_link(spec) if isinstance(spec, str) else spec
+    if not isinstance(spec, LinkSpec):
+        raise NetmodelsError(f"{getattr(spec, 'label', lambda: spec)()}: simulate_trace replays a "
+                             f"netmodels link spec, not a link-model plugin")
     t, sizes = _validated(sends)
     order = None
     if len(t) > 1 and (t[1:] < t[:-1]).any():

@@ -148,3 +148,14 @@ def test_an_overflow_late_in_a_long_trace_is_found():
     assert simulate_trace("1Mbps,queue=2pkts", sends)[-5:][3:] == [None, None]
     with pytest.raises(NetmodelsError, match="does not apply"):
         simulate_trace("1Mbps,queue=2pkts", sends, method="bulk")
+
+
+def test_a_plugin_spec_is_refused_in_one_line():
+    class Plugin:
+        def label(self):
+            return "plugin:toy"
+
+    with pytest.raises(NetmodelsError, match="plugin:toy: simulate_trace replays a netmodels"):
+        simulate_trace(Plugin(), [(0.0, 10)])
+    with pytest.raises(NetmodelsError, match="link-model plugin"):
+        simulate_trace("plugin:toy", [(0.0, 10)])
