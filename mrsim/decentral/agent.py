@@ -283,7 +283,7 @@ class Agent:
     def _collect(self, step) -> bool:
         """Run a PeerServer step; loops it verified become this robot's loop items."""
         added = step()
-        loops = self.rec.loops
+        loops = self.server.rec.loops  # this robot's own verifications only
         names = self.mesh.names
         for lr in loops[self._n_loops_seen:]:
             if lr.T_a_b is None:

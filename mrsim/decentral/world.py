@@ -155,7 +155,7 @@ def simulate(sc, prepared, robot_rngs, server_rngs) -> DecentralOutcome:
         holder: list = []
         server = PeerServer(
             p.robot_id, env, sc.server, names, [s.T_B_C for s in states], [s.K for s in states],
-            info.binary, code, vocabulary, rec, vr, lambda *a: None, loop_truth,
+            info.binary, code, vocabulary, Recorder(), vr, lambda *a: None, loop_truth,
             exchange=two_stage, send_request=lambda r, d, q, h=holder: h[0].send_request(r, d, q))
         agent = Agent(env, p.robot_id, sc, mesh, state, server, vocabulary, rec, knowledge,
                       first_known)
@@ -184,6 +184,11 @@ def simulate(sc, prepared, robot_rngs, server_rngs) -> DecentralOutcome:
     end_s = max(float(s.t_sim_s(len(s.frame_index) - 1)) for s in states)
     env.run(until=end_s + sc.server.drain_s + 1e-6)
     mesh.close(env.now)
+    for a in agents:  # each robot's verifications (its own recorder), in time order
+        rec.loops.extend(a.server.rec.loops)
+        rec.log.extend(a.server.rec.log)
+        rec.decode_errors += a.server.rec.decode_errors
+    rec.loops.sort(key=lambda lr: lr.t_s)
     loop_keys = [(a.me, seq, b) for a in agents for seq, b in enumerate(a.loops.items[a.me])]
     graph, final = merged_estimate(sc, states, agents, loop_keys, rec)
     view = MergedServerView(
