@@ -1,4 +1,5 @@
-"""From a finished simulation to trajectories and summary.json (pure numpy, via mrsim.metrics).
+"""From a finished simulation to its typed results (:mod:`mrsim.results`): trajectories,
+the summary (``summary.json``) and the loops; pure numpy, via :mod:`mrsim.metrics`.
 
 Trajectories per robot, all at the replayed frame times:
 - ``gt``: ground truth (world frame);
@@ -25,6 +26,15 @@ import time
 import numpy as np
 
 from mrsim.geometry import interpolate_T
+from mrsim.results import (
+    ExchangeSummary,
+    Loop,
+    MessageCounts,
+    RobotSummary,
+    RunResult,
+    RunSummary,
+    Trajectories,
+)
 
 
 def _final_trajectory(state, kf_poses: dict[int, np.ndarray]) -> np.ndarray:
@@ -45,15 +55,15 @@ def _ate(t, T, T_gt, align="se3"):
     return ate(t, T[:, :3, 3], t, T_gt[:, :3, 3], align=align).rmse_m
 
 
-def _rpe(t, T, T_gt, delta_m: float = 1.0) -> dict:
-    """Translational / rotational RPE over 1 m of path (None when the path is shorter)."""
+def _rpe(t, T, T_gt, delta_m: float = 1.0) -> tuple[float | None, float | None]:
+    """Translational (m) / rotational (deg) RPE over 1 m of path (None when it is shorter)."""
     from mrsim.metrics import MetricsError, rpe
 
     try:
         r = rpe(t, T, t, T_gt, delta=delta_m, unit="m")
     except MetricsError:
-        return {"rpe_trans_rmse_m": None, "rpe_rot_rmse_deg": None}
-    return {"rpe_trans_rmse_m": r.trans_rmse_m, "rpe_rot_rmse_deg": r.rot_rmse_deg}
+        return None, None
+    return r.trans_rmse_m, r.rot_rmse_deg
 
 
 def _joint(items):
@@ -62,35 +72,30 @@ def _joint(items):
     return joint_ate([((t, T[:, :3, 3]), (t, G[:, :3, 3])) for t, T, G in items]).rmse_m
 
 
-def trajectories(sim) -> dict[str, dict[str, np.ndarray]]:
-    out = {}
-    for r, state in enumerate(sim.states):
-        out[state.name] = {
-            "t_s": state.t_data_s,
-            "gt": state.T_world_body_gt,
-            "odom": state.T_odom_body,
-            "online": state.T_online_body,
-            "final": _final_trajectory(state, sim.final_kf_poses.get(r, {})),
-        }
-    return out
+def trajectories(sim) -> dict[str, Trajectories]:
+    return {state.name: Trajectories(
+        t_s=state.t_data_s, gt=state.T_world_body_gt, odom=state.T_odom_body,
+        online=state.T_online_body,
+        final=_final_trajectory(state, sim.final_kf_poses.get(r, {})),
+    ) for r, state in enumerate(sim.states)}
 
 
-def kind_accounting(messages, name: str) -> tuple[dict, dict]:
+def kind_accounting(messages, name: str) -> tuple[dict[str, int], dict[str, MessageCounts]]:
     """Per message kind of one robot: bytes sent (handed to the link) and message counts."""
     from mrsim.recorder import MESSAGE_KINDS
 
     sent = {k: 0 for k in MESSAGE_KINDS}
-    counts = {k: {"made": 0, "sent": 0, "delivered": 0} for k in MESSAGE_KINDS}
+    counts = {k: [0, 0, 0] for k in MESSAGE_KINDS}  # made, sent, delivered
     for m in messages:
         if m.robot != name or m.kind not in sent:
             continue
         c = counts[m.kind]
-        c["made"] += 1
+        c[0] += 1
         if m.t_sent_s is not None:
-            c["sent"] += 1
+            c[1] += 1
             sent[m.kind] += m.size_bytes
-        c["delivered"] += m.outcome == "delivered"
-    return sent, counts
+        c[2] += m.outcome == "delivered"
+    return sent, {k: MessageCounts(*c) for k, c in counts.items()}
 
 
 def _bits_per_feature(msgs) -> float | None:
@@ -99,7 +104,7 @@ def _bits_per_feature(msgs) -> float | None:
     return size * 8 / feats if feats else None
 
 
-def _robot_summary(state, r, sim, traj, sc) -> dict:
+def _robot_summary(state, r, sim, traj: Trajectories, sc) -> RobotSummary:
     from mrsim.recorder import DOWNLINK_KINDS, UPLINK_KINDS
 
     rec = sim.recorder
@@ -124,97 +129,102 @@ def _robot_summary(state, r, sim, traj, sc) -> dict:
     active = max(float(max(ends)) - state.start_offset_s, duration)
     loops = [lp for lp in rec.loops if name in (lp.robot_a, lp.robot_b)]
     acc = [lp for lp in loops if lp.accepted]
-    t = traj["t_s"]
-    return {
-        "name": name,
-        "sequence": state.sequence_name,
-        "source": sc.robots[r].source,
-        "duration_s": duration,
-        "ate_rmse_m": _ate(t, traj["final"], traj["gt"]),
-        "ate_rmse_m_online": _ate(t, traj["online"], traj["gt"]),
-        "ate_rmse_m_odom": _ate(t, traj["odom"], traj["gt"]),
-        **_rpe(t, traj["final"], traj["gt"]),
-        "keyframes": len(kf_time),
-        "keyframes_sent": sum(m.t_sent_s is not None for m in kf_msgs),
-        "keyframes_delivered": len(delivered),
-        "keyframes_dropped_by_sender": sum(m.outcome == "dropped-by-sender" for m in kf_msgs),
-        "keyframes_lost": sum(m.outcome == "lost" for m in kf_msgs),
-        "uplink_bytes": int(sum(m.size_bytes for m in up_msgs if m.t_sent_s is not None)),
-        "uplink_wire_bytes": int(wire),
-        "uplink_kbps": wire * 8 / 1000 / active if active > 0 else 0.0,
-        "uplink_active_s": active,
-        "uplink_retransmitted_bytes": int(up_stats.wire_bytes_retransmitted),
-        "downlink_bytes": int(sum(m.size_bytes for m in down if m.t_sent_s is not None)),
-        "corrections_received": int(state.corrections_applied),
-        "loops_intra": sum(lp.kind == "intra" and lp.robot_b == name for lp in acc),
-        "loops_inter": sum(lp.kind == "inter" for lp in acc),
-        "loops_rejected": sum(not lp.accepted and lp.robot_b == name for lp in loops),
-        "loops_false": sum(not lp.true_loop for lp in acc if lp.robot_b == name),
-        "mean_delivery_latency_s": float(np.mean(lat)) if lat else None,
-        "bytes_by_kind": bytes_by_kind,
-        "messages_by_kind": messages_by_kind,
-        "keyframe_bytes_mean": (float(np.mean([m.size_bytes for m in full_kfs]))
-                                if full_kfs else None),
-        "bits_per_feature": _bits_per_feature(full_kfs),
-        **({"exchange": exchange.stats()} if exchange is not None and exchange.stats() else {}),
-    }
+    t = traj.t_s
+    rpe_trans_m, rpe_rot_deg = _rpe(t, traj.final, traj.gt)
+    exchange_stats = exchange.stats() if exchange is not None else None
+    return RobotSummary(
+        name=name,
+        sequence=state.sequence_name,
+        source=sc.robots[r].source,
+        duration_s=duration,
+        ate_rmse_m=_ate(t, traj.final, traj.gt),
+        ate_rmse_m_online=_ate(t, traj.online, traj.gt),
+        ate_rmse_m_odom=_ate(t, traj.odom, traj.gt),
+        rpe_trans_rmse_m=rpe_trans_m,
+        rpe_rot_rmse_deg=rpe_rot_deg,
+        keyframes=len(kf_time),
+        keyframes_sent=sum(m.t_sent_s is not None for m in kf_msgs),
+        keyframes_delivered=len(delivered),
+        keyframes_dropped_by_sender=sum(m.outcome == "dropped-by-sender" for m in kf_msgs),
+        keyframes_lost=sum(m.outcome == "lost" for m in kf_msgs),
+        uplink_bytes=int(sum(m.size_bytes for m in up_msgs if m.t_sent_s is not None)),
+        uplink_wire_bytes=int(wire),
+        uplink_kbps=wire * 8 / 1000 / active if active > 0 else 0.0,
+        uplink_active_s=active,
+        uplink_retransmitted_bytes=int(up_stats.wire_bytes_retransmitted),
+        downlink_bytes=int(sum(m.size_bytes for m in down if m.t_sent_s is not None)),
+        corrections_received=int(state.corrections_applied),
+        loops_intra=sum(lp.kind == "intra" and lp.robot_b == name for lp in acc),
+        loops_inter=sum(lp.kind == "inter" for lp in acc),
+        loops_rejected=sum(not lp.accepted and lp.robot_b == name for lp in loops),
+        loops_false=sum(not lp.true_loop for lp in acc if lp.robot_b == name),
+        mean_delivery_latency_s=float(np.mean(lat)) if lat else None,
+        bytes_by_kind=bytes_by_kind,
+        messages_by_kind=messages_by_kind,
+        keyframe_bytes_mean=(float(np.mean([m.size_bytes for m in full_kfs]))
+                             if full_kfs else None),
+        bits_per_feature=_bits_per_feature(full_kfs),
+        exchange=exchange_stats or None,  # left out of summary.json when a strategy has none
+    )
 
 
-def evaluate(sc, prepared, sim, wall0: float):
+def evaluate(sc, prepared, sim, wall0: float) -> RunResult:
+    """The typed results of a finished simulation ``sim`` (``wall0``: ``perf_counter()`` at
+    the run's start, for ``wall_s``)."""
     from mrsim.robot.odometry import odometry_frame
-    from mrsim.runner import RunResult
 
     traj = trajectories(sim)
-    robots = [_robot_summary(s, r, sim, traj[s.name], sc) for r, s in enumerate(sim.states)]
+    robots = tuple(_robot_summary(s, r, sim, traj[s.name], sc) for r, s in enumerate(sim.states))
     world = {s.name: odometry_frame(s.T_world_body_gt[0]) for s in sim.states}
-    joint_final = [(traj[n]["t_s"], traj[n]["final"], traj[n]["gt"]) for n in traj]
-    joint_odom = [(traj[n]["t_s"], traj[n]["odom"], traj[n]["gt"]) for n in traj]
-    joint_odom_known = [(traj[n]["t_s"], world[n] @ traj[n]["odom"], traj[n]["gt"]) for n in traj]
-    joint_online = [(traj[n]["t_s"], world[n] @ traj[n]["online"], traj[n]["gt"]) for n in traj]
+    joint_final = [(tr.t_s, tr.final, tr.gt) for tr in traj.values()]
+    joint_odom = [(tr.t_s, tr.odom, tr.gt) for tr in traj.values()]
+    joint_odom_known = [(tr.t_s, world[n] @ tr.odom, tr.gt) for n, tr in traj.items()]
+    joint_online = [(tr.t_s, world[n] @ tr.online, tr.gt) for n, tr in traj.items()]
     rec = sim.recorder
     acc = [lp for lp in rec.loops if lp.accepted]
     seq0 = prepared[0].sequence
-    summary = {
-        "scenario": sc.name,
-        "descriptor": sc.descriptor,
-        "descriptor_bits": _descriptor_bits(sc.descriptor),
-        "link": _link_dict(sc.network.uplink),
-        "downlink": _link_dict(sc.network.downlink),
-        "send_policy": sc.send.policy,
-        "keyframe_policy": sc.keyframes.policy,
-        "keyframe_rate_hz": sc.keyframes.rate_hz,
-        "seed": sc.seed,
-        "config_hash": sc.config_hash(),
-        "dataset_source": seq0.source if len({p.sequence.source for p in prepared}) == 1 else "mixed",
-        "dataset_origins": sorted({p.sequence.origin for p in prepared}),
-        "sim_duration_s": float(sim.end_s),
-        "wall_s": round(time.perf_counter() - wall0, 3),
-        "ate_rmse_m_joint": _joint(joint_final),
-        "ate_rmse_m_joint_odom": _joint(joint_odom),
-        "ate_rmse_m_joint_odom_known_start": _joint(joint_odom_known),
-        "ate_rmse_m_joint_online": _joint(joint_online),
-        "map_groups": len(sim.server.graph.groups()) if sim.server.state.keyframes else 0,
-        "loops_accepted": len(acc),
-        "loops_true": sum(lp.true_loop for lp in acc),
-        "loops_false": sum(not lp.true_loop for lp in acc),
-        "loops_rejected": sum(not lp.accepted for lp in rec.loops),
-        "decode_errors": rec.decode_errors,
-        "robot_decode_errors": rec.robot_decode_errors,
-        "exchange": _exchange_summary(sc, sim.server),
-        "optimisations": sim.server.state.optimisations,
-        "robots": robots,
-    }
-    return RunResult(summary=summary, recorder=rec, trajectories=traj)
+    summary = RunSummary(
+        scenario=sc.name,
+        descriptor=sc.descriptor,
+        descriptor_bits=_descriptor_bits(sc.descriptor),
+        link=_link_dict(sc.network.uplink),
+        downlink=_link_dict(sc.network.downlink),
+        send_policy=sc.send.policy,
+        keyframe_policy=sc.keyframes.policy,
+        keyframe_rate_hz=sc.keyframes.rate_hz,
+        seed=sc.seed,
+        config_hash=sc.config_hash(),
+        dataset_source=(seq0.source if len({p.sequence.source for p in prepared}) == 1
+                        else "mixed"),
+        dataset_origins=tuple(sorted({p.sequence.origin for p in prepared})),
+        sim_duration_s=float(sim.end_s),
+        wall_s=round(time.perf_counter() - wall0, 3),
+        ate_rmse_m_joint=_joint(joint_final),
+        ate_rmse_m_joint_odom=_joint(joint_odom),
+        ate_rmse_m_joint_odom_known_start=_joint(joint_odom_known),
+        ate_rmse_m_joint_online=_joint(joint_online),
+        map_groups=len(sim.server.graph.groups()) if sim.server.state.keyframes else 0,
+        loops_accepted=len(acc),
+        loops_true=sum(lp.true_loop for lp in acc),
+        loops_false=sum(not lp.true_loop for lp in acc),
+        loops_rejected=sum(not lp.accepted for lp in rec.loops),
+        decode_errors=rec.decode_errors,
+        robot_decode_errors=rec.robot_decode_errors,
+        exchange=_exchange_summary(sc, sim.server),
+        optimisations=sim.server.state.optimisations,
+        robots=robots,
+    )
+    return RunResult(summary=summary, trajectories=traj,
+                     loops=tuple(Loop.from_record(lp) for lp in rec.loops), recorder=rec)
 
 
-def _exchange_summary(sc, server) -> dict:
-    out = {"strategy": sc.exchange.strategy, "compression": sc.exchange.compression,
-           "verify_budget": sc.server.verify_budget,
-           "verifications_refused_by_budget": server.budget.refused,
-           "late_keyframes": server.state.late_keyframes}
-    if server.two_stage is not None:
-        out.update(server.two_stage.stats())
-    return out
+def _exchange_summary(sc, server) -> ExchangeSummary:
+    return ExchangeSummary(
+        strategy=sc.exchange.strategy, compression=sc.exchange.compression,
+        verify_budget=sc.server.verify_budget,
+        verifications_refused_by_budget=server.budget.refused,
+        late_keyframes=server.state.late_keyframes,
+        extra=server.two_stage.stats() if server.two_stage is not None else {})
 
 
 def _link_dict(text: str) -> dict:

@@ -1,16 +1,20 @@
-"""Write a run's files (DESIGN.md "External contracts"), each atomically; summary.json last."""
+"""Write a run's files (docs/ARCHITECTURE.md, "What a run writes"), each atomically;
+summary.json last, so that its presence marks a finished run."""
 
 from __future__ import annotations
 
 import csv
 import io
 import json
+import os
 from pathlib import Path
 
 import numpy as np
 
 from mrsim.atomic import atomic_write_text
+from mrsim.errors import ConfigError
 from mrsim.recorder import Recorder
+from mrsim.results import TRAJECTORY_KINDS, Loop, RunResult, RunSummary
 
 
 def _csv_text(header: list[str], rows) -> str:
@@ -25,7 +29,22 @@ def _num(x, fmt="{:.6f}") -> str:
     return "" if x is None else fmt.format(x)
 
 
-def write_tables(out_dir: Path, rec: Recorder) -> None:
+def check_out_dir(out_dir: str | Path) -> Path:
+    """``out_dir`` if a run can make it its folder, else a :class:`ConfigError` naming it: it
+    is called before any work is done, so a bad ``--out`` costs no simulation. Nothing is
+    created here (write_run makes the folder at the end)."""
+    out = Path(out_dir)
+    existing = next(p for p in (out, *out.parents) if p.exists() or p == p.parent)
+    if not existing.is_dir():
+        what = "is a file" if existing == out else f"is below {existing}, which is a file"
+        raise ConfigError(f"--out {out_dir}: {what}, not a folder; give a folder path "
+                          f"(it is created if missing)")
+    if not os.access(existing, os.W_OK | os.X_OK):
+        raise ConfigError(f"--out {out_dir}: {existing} is not writable")
+    return out
+
+
+def write_tables(out_dir: Path, rec: Recorder, loops: tuple[Loop, ...]) -> None:
     atomic_write_text(out_dir / "messages.csv", _csv_text(
         ["robot", "kind", "id", "size_bytes", "t_sent_s", "t_delivered_s", "outcome"],
         ([m.robot, m.kind, m.id, m.size_bytes, _num(m.t_sent_s), _num(m.t_delivered_s), m.outcome]
@@ -34,7 +53,7 @@ def write_tables(out_dir: Path, rec: Recorder) -> None:
         ["t_s", "robot_a", "kf_a", "robot_b", "kf_b", "kind", "inliers", "accepted", "reason",
          "true_loop", "score"],
         ([_num(lp.t_s), lp.robot_a, lp.kf_a, lp.robot_b, lp.kf_b, lp.kind, lp.inliers,
-          int(lp.accepted), lp.reason, int(lp.true_loop), f"{lp.score:.4f}"] for lp in rec.loops)))
+          int(lp.accepted), lp.reason, int(lp.true_loop), f"{lp.score:.4f}"] for lp in loops)))
     atomic_write_text(out_dir / "link_timeline.csv", _csv_text(
         ["robot", "direction", "t_s", "queue_bytes", "offered_bytes", "delivered_bytes",
          "dropped_bytes"],
@@ -54,43 +73,45 @@ def write_trajectory(path: Path, t_s: np.ndarray, T: np.ndarray) -> None:
     write_tum(path, t_s, T[:, :3, 3], R_to_quat_xyzw(T[:, :3, :3]))
 
 
-def write_summary(out_dir: Path, summary: dict) -> None:
-    atomic_write_text(out_dir / "summary.json", json.dumps(summary, indent=2, sort_keys=False) + "\n")
+def write_summary(out_dir: Path, summary: RunSummary) -> None:
+    atomic_write_text(out_dir / "summary.json",
+                      json.dumps(summary.to_dict(), indent=2, sort_keys=False) + "\n")
 
 
-def write_run(out_dir: Path, sc, prepared, sim, result) -> None:
+def write_run(out_dir: Path, sc, prepared, sim, result: RunResult) -> None:
     """Every file of a run; summary.json is written last, so its presence marks a finished run."""
     out_dir.mkdir(parents=True, exist_ok=True)
     for name, tr in result.trajectories.items():
-        for kind in ("gt", "odom", "online", "final"):
-            write_trajectory(out_dir / "trajectories" / f"{name}_{kind}.tum", tr["t_s"], tr[kind])
-    write_tables(out_dir, sim.recorder)
+        for kind in TRAJECTORY_KINDS:
+            write_trajectory(out_dir / "trajectories" / f"{name}_{kind}.tum", tr.t_s,
+                             tr.kind(kind))
+    write_tables(out_dir, sim.recorder, result.loops)
     atomic_write_text(out_dir / "scenario.json", json.dumps(sc.to_dict(), indent=2) + "\n")
     if sim.recorder.log:
         atomic_write_text(out_dir / "server.log", "\n".join(sim.recorder.log) + "\n")
     write_summary(out_dir, result.summary)
 
 
-def summary_table(summary: dict) -> str:
+def summary_table(summary: RunSummary) -> str:
     """The short table ``mrsim run`` prints."""
     def f(x, fmt="{:.3f}"):
         return "-" if x is None else fmt.format(x)
 
     rows = [("robot", "sequence", "ATE final m", "online m", "odom m", "kf sent/deliv",
              "uplink kbit/s", "loops in/inter", "latency s")]
-    for r in summary["robots"]:
-        rows.append((r["name"], r["sequence"], f(r["ate_rmse_m"]), f(r["ate_rmse_m_online"]),
-                     f(r["ate_rmse_m_odom"]), f"{r['keyframes_sent']}/{r['keyframes_delivered']}",
-                     f(r["uplink_kbps"], "{:.1f}"), f"{r['loops_intra']}/{r['loops_inter']}",
-                     f(r["mean_delivery_latency_s"])))
+    for r in summary.robots:
+        rows.append((r.name, r.sequence, f(r.ate_rmse_m), f(r.ate_rmse_m_online),
+                     f(r.ate_rmse_m_odom), f"{r.keyframes_sent}/{r.keyframes_delivered}",
+                     f(r.uplink_kbps, "{:.1f}"), f"{r.loops_intra}/{r.loops_inter}",
+                     f(r.mean_delivery_latency_s)))
     widths = [max(len(str(row[i])) for row in rows) for i in range(len(rows[0]))]
     lines = ["  ".join(str(c).rjust(w) if i else str(c).ljust(w) for i, (c, w) in
                        enumerate(zip(row, widths))) for row in rows]
     lines.insert(1, "-" * len(lines[0]))
+    s = summary
     lines.append(
-        f"joint ATE: final {f(summary['ate_rmse_m_joint'])} m, online "
-        f"{f(summary['ate_rmse_m_joint_online'])} m, odometry {f(summary['ate_rmse_m_joint_odom'])} m"
-        f" | loops accepted {summary['loops_accepted']} ({summary['loops_false']} false), "
-        f"rejected {summary['loops_rejected']} | {summary['dataset_source']} data, "
-        f"sim {summary['sim_duration_s']:.1f} s in {summary['wall_s']:.1f} s wall")
+        f"joint ATE: final {f(s.ate_rmse_m_joint)} m, online {f(s.ate_rmse_m_joint_online)} m, "
+        f"odometry {f(s.ate_rmse_m_joint_odom)} m | loops accepted {s.loops_accepted} "
+        f"({s.loops_false} false), rejected {s.loops_rejected} | {s.dataset_source} data, "
+        f"sim {s.sim_duration_s:.1f} s in {s.wall_s:.1f} s wall")
     return "\n".join(lines)

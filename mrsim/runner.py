@@ -2,23 +2,18 @@
 
 from __future__ import annotations
 
+import dataclasses
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from mrsim.config.scenario import Scenario
 from mrsim.errors import ConfigError
-from mrsim.recorder import Recorder
+from mrsim.results import RunResult
 
-
-@dataclass
-class RunResult:
-    summary: dict
-    out_dir: Path | None = None
-    recorder: Recorder | None = field(default=None, repr=False)
-    trajectories: dict = field(default_factory=dict, repr=False)
+__all__ = ["PreparedRobot", "RunResult", "prepare_robots", "run_scenario", "spawn_rngs"]
 
 
 @dataclass
@@ -105,13 +100,30 @@ def spawn_rngs(seed: int, n_robots: int) -> tuple[list[dict], dict]:
 
 def run_scenario(sc: Scenario, out_dir: str | Path | None = None, *, quiet: bool = True,
                  workers: int | None = None, feedback=None) -> RunResult:
-    """``feedback``: a ``mrsim.feedback.Feedback`` for stage and progress lines (default none)."""
+    """Run one scenario: replay the robots' data, simulate robots, links and server, evaluate.
+
+    ``sc`` is a validated :class:`~mrsim.config.scenario.Scenario` (:func:`mrsim.load_scenario`).
+    With ``out_dir``, the run's files are written there (``summary.json`` last; see
+    docs/ARCHITECTURE.md); a folder that cannot be one (below a regular file, say) is refused
+    with a :class:`~mrsim.errors.ConfigError` before anything runs. ``workers``: processes for
+    cold feature extraction (default: the CPU count); ``quiet``: no progress on stderr;
+    ``feedback``: a ``mrsim.feedback.Feedback`` for stage and progress lines (default none).
+
+    Returns a :class:`~mrsim.results.RunResult`: ``result.summary`` is the typed
+    ``summary.json`` (``result.summary.to_dict()`` is the file), ``result.trajectories`` the
+    per-robot poses, ``result.loops`` every verified loop. The same scenario and seed give the
+    same results.
+    """
     from mrsim.evaluate import evaluate
     from mrsim.feedback import Feedback
     from mrsim.prefetch import prefetch_features
     from mrsim.world import simulate
 
     fb = feedback if feedback is not None else Feedback.silent()
+    if out_dir is not None:
+        from mrsim.outputs import check_out_dir
+
+        check_out_dir(out_dir)  # a bad folder fails now, not after the simulation
     wall0 = time.perf_counter()
     robot_rngs, server_rngs = spawn_rngs(sc.seed, len(sc.robots))
     prepared = prepare_robots(sc, robot_rngs)  # user errors in the sources surface here
@@ -138,5 +150,5 @@ def run_scenario(sc: Scenario, out_dir: str | Path | None = None, *, quiet: bool
 
         fb.stage(f"writing {out_dir}")
         write_run(Path(out_dir), sc, prepared, sim, result)
-        result.out_dir = Path(out_dir)
+        result = dataclasses.replace(result, out_dir=Path(out_dir))
     return result

@@ -25,27 +25,18 @@ def build_parser() -> argparse.ArgumentParser:
 
     parser.add_argument("--version", action="version", version=f"mrsim {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-    for name in _COMMANDS:
-        try:
-            module = importlib.import_module(f"mrsim.cli.{name}")
-        except ModuleNotFoundError as exc:  # a command not built yet
-            if exc.name != f"mrsim.cli.{name}":
-                raise
-            continue
-        module.add_parser(sub)
+    for name in _COMMANDS:  # every command ships: one that fails to import is a bug, not hidden
+        importlib.import_module(f"mrsim.cli.{name}").add_parser(sub)
     return parser
 
 
 def _user_error_types() -> tuple[type[BaseException], ...]:
+    """The roots of user errors of the three packages (each printed as one line)."""
+    from descriptors.errors import DescriptorError
     from mrsim.errors import MrsimError
+    from netmodels.errors import NetmodelsError
 
-    types: list[type[BaseException]] = [MrsimError]
-    for mod, attr in (("netmodels.errors", "NetmodelsError"), ("descriptors.errors", "DescriptorError")):
-        try:
-            types.append(getattr(importlib.import_module(mod), attr))
-        except (ImportError, AttributeError):
-            pass
-    return tuple(types)
+    return MrsimError, NetmodelsError, DescriptorError
 
 
 def main(argv: list[str] | None = None) -> int:

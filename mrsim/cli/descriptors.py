@@ -68,16 +68,17 @@ def _names(registry, requested: list[str] | None) -> list[str]:
 
 def _write_csv(path: Path, rows: list[dict], columns: tuple[str, ...]) -> None:
     import csv
-    import tempfile
 
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
-    with os.fdopen(fd, "w", newline="") as f:
-        writer = csv.DictWriter(f, fieldnames=columns, extrasaction="ignore")
+    from mrsim.atomic import atomic_write
+
+    def write(f) -> None:
+        writer = csv.DictWriter(f, fieldnames=columns, extrasaction="ignore",
+                                lineterminator="\r\n")  # what csv writes by default
         writer.writeheader()
         for row in rows:
             writer.writerow({k: (f"{v:.6g}" if isinstance(v, float) else v) for k, v in row.items()})
-    os.replace(tmp, path)
+
+    atomic_write(path, write, text=True)
 
 
 def _list(ns: argparse.Namespace) -> int:

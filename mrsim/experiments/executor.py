@@ -49,7 +49,7 @@ def scenario_runner(scenario: Any, out_dir: Path) -> dict:
     """The real runner: one simulation (:func:`mrsim.runner.run_scenario`)."""
     from mrsim.runner import run_scenario
 
-    return run_scenario(scenario, out_dir, quiet=True).summary
+    return run_scenario(scenario, out_dir, quiet=True).summary.to_dict()
 
 
 def scenario_assets(scenario: Any) -> dict:

@@ -19,7 +19,9 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from mrsim.experiments.store import atomic_path, labels, read_results
+from mrsim.atomic import atomic_path
+from mrsim.experiments.store import COLUMNS as COL
+from mrsim.experiments.store import labels, read_results
 
 DESCRIPTOR_ORDER = ("brief256", "orb256", "sift128", "hardnet64", "sosnet64", "hynet64",
                     "student64")
@@ -38,11 +40,11 @@ STYLE = {"font.size": 10, "axes.titlesize": 10, "axes.labelsize": 10, "legend.fo
 def prepare(df, extra_keys: Iterable[str] = ()):
     """Finished runs with ``series`` and ``x`` (bandwidth position; unlimited -> right end)."""
     df = df.copy()
-    df["label"] = labels(df)
+    df[COL.label] = labels(df)
     extra = [k for k in extra_keys if k in df.columns and k not in PLOTTED_KEYS
              and df[k].nunique(dropna=False) > 1]
 
-    head = [lab or str(d) for lab, d in zip(df["label"], df["descriptor"])]
+    head = [lab or str(d) for lab, d in zip(df[COL.label], df[COL.descriptor])]
     # a key names a series only where it varies among the runs of that label or descriptor
     # (a labelled configuration such as "ccm-like" already says what it sets)
     varying = {k: df.groupby(pd.Series(head, index=df.index))[k].transform(
@@ -55,7 +57,7 @@ def prepare(df, extra_keys: Iterable[str] = ()):
     df["series"] = [series(i, name) for i, name in zip(df.index, head)] if len(df) else []
     # the world a run saw is a panel of its own (never averaged into another world's series)
     df["appearance"] = df["world.appearance"] if "world.appearance" in df else None
-    rate = df["link_rate_bps"].astype(float)
+    rate = df[COL.link_rate_bps].astype(float)
     finite = rate[rate.apply(math.isfinite)]
     df["x"] = rate.where(rate.apply(math.isfinite), unlimited_x(finite.max() if len(finite) else None))
     return df
@@ -96,7 +98,7 @@ def _short(value: Any) -> str:
 
 def _bandwidth_axis(ax, df) -> None:
     ax.set_xscale("log")
-    ticks = sorted(set(zip(df["x"], df["link_rate_bps"].astype(float))))
+    ticks = sorted(set(zip(df["x"], df[COL.link_rate_bps].astype(float))))
     ax.set_xticks([x for x, _ in ticks])
     ax.set_xticklabels([rate_label(r) for _, r in ticks])
     ax.minorticks_off()
@@ -114,15 +116,15 @@ def appearances(df) -> list:
 def _facets(df):
     """Panels: one column per keyframe rate and world appearance, one row per loss rate (when
     they vary)."""
-    rates = sorted(df["keyframe_rate_hz"].dropna().unique()) or [None]
+    rates = sorted(df[COL.keyframe_rate_hz].dropna().unique()) or [None]
     columns = [(r, a) for a in appearances(df) for r in rates]
-    losses = sorted(df["loss"].fillna(0.0).unique()) if "loss" in df else [0.0]
+    losses = sorted(df[COL.loss].fillna(0.0).unique()) if COL.loss in df else [0.0]
     return columns, losses
 
 
 def _in_panel(df, rate, appearance):
     if rate is not None:
-        df = df[df["keyframe_rate_hz"] == rate]
+        df = df[df[COL.keyframe_rate_hz] == rate]
     if appearance is not None:
         df = df[df["appearance"] == appearance]
     return df
@@ -147,7 +149,7 @@ def bandwidth_lines(df, metric: str, ylabel: str, *, scale: float = CM_PER_M,
     import matplotlib.pyplot as plt
 
     df = df[df[metric].notna()]
-    if df["link_rate_bps"].nunique() < 2:
+    if df[COL.link_rate_bps].nunique() < 2:
         return None
     columns, losses = _facets(df)
     ncols, nrows = len(columns), len(losses)
@@ -158,7 +160,7 @@ def bandwidth_lines(df, metric: str, ylabel: str, *, scale: float = CM_PER_M,
         for i, loss in enumerate(losses):
             for j, (rate, appearance) in enumerate(columns):
                 ax = axes[i][j]
-                sub = df[(df["loss"].fillna(0.0) == loss)] if "loss" in df else df
+                sub = df[(df[COL.loss].fillna(0.0) == loss)] if COL.loss in df else df
                 sub = _in_panel(sub, rate, appearance)
                 names = series_order(sub["series"])
                 for k, name in enumerate(names):
@@ -221,26 +223,26 @@ def _legend_below(fig, axes) -> None:
                ncol=min(len(handles), 4), bbox_to_anchor=(0.5, 0.0))
 
 
-def ate_heatmaps(df, metric: str = "ate_rmse_m_joint"):
+def ate_heatmaps(df, metric: str = COL.ate_rmse_m_joint):
     """Mean ATE over keyframe rate x bandwidth, one panel per series, one colour scale."""
     import matplotlib.pyplot as plt
     import numpy as np
 
     df = df[df[metric].notna()]
-    if "loss" in df and df["loss"].nunique() > 1:
-        df = df[df["loss"].fillna(0.0) == df["loss"].fillna(0.0).min()]
-    if df["keyframe_rate_hz"].nunique() < 2 or df["link_rate_bps"].nunique() < 2:
+    if COL.loss in df and df[COL.loss].nunique() > 1:
+        df = df[df[COL.loss].fillna(0.0) == df[COL.loss].fillna(0.0).min()]
+    if df[COL.keyframe_rate_hz].nunique() < 2 or df[COL.link_rate_bps].nunique() < 2:
         return None
     if len(appearances(df)) > 1:  # one panel per series and world
         df = df.assign(series=df["series"] + ", world " + df["appearance"].astype(str))
     names = series_order(df["series"])
-    tables = {n: df[df["series"] == n].pivot_table(index="keyframe_rate_hz", columns="x",
+    tables = {n: df[df["series"] == n].pivot_table(index=COL.keyframe_rate_hz, columns="x",
                                                   values=metric, aggfunc="mean") * CM_PER_M
               for n in names}
     vmin = min(float(np.nanmin(t.values)) for t in tables.values())
     vmax = max(float(np.nanmax(t.values)) for t in tables.values())
     xs = sorted(df["x"].unique())
-    rate_of = dict(zip(df["x"], df["link_rate_bps"].astype(float)))
+    rate_of = dict(zip(df["x"], df[COL.link_rate_bps].astype(float)))
     ncols = min(3, len(names))
     nrows = math.ceil(len(names) / ncols)
     with plt.rc_context({**STYLE, "axes.grid": False}):
@@ -280,7 +282,7 @@ def pareto_front(points: Sequence[tuple[float, float]]) -> list[tuple[float, flo
     return front
 
 
-def pareto(df, metric: str = "ate_rmse_m_joint", cost: str = "uplink_kbps"):
+def pareto(df, metric: str = COL.ate_rmse_m_joint, cost: str = COL.uplink_kbps):
     """ATE against the uplink rate actually used, one marker per configuration (seed mean);
     one panel per scenario when the sweep varies it (single- and multi-robot runs apart)."""
     import matplotlib.pyplot as plt
@@ -288,21 +290,23 @@ def pareto(df, metric: str = "ate_rmse_m_joint", cost: str = "uplink_kbps"):
     df = df[df[metric].notna() & df[cost].notna() & (df[cost] > 0)]
     if len(df) < 2:
         return None
-    keys = [k for k in ("scenario", "appearance", "series", "link_rate_bps", "keyframe_rate_hz",
-                        "loss") if k in df]
+    keys = [k for k in (COL.scenario, "appearance", "series", COL.link_rate_bps,
+                        COL.keyframe_rate_hz, COL.loss) if k in df]
     mean = df.groupby(keys, dropna=False)[[metric, cost]].mean().reset_index()
-    scenarios = list(dict.fromkeys(df["scenario"].dropna())) if "scenario" in df else []  # sweep order
+    # in sweep order
+    scenarios = list(dict.fromkeys(df[COL.scenario].dropna())) if COL.scenario in df else []
     scenarios = scenarios if len(scenarios) > 1 else [None]
     worlds = appearances(mean) if len(appearances(mean)) > 1 else [None]
     panels = []
     for sc in scenarios:
         for world in worlds:
-            part = mean if sc is None else mean[mean["scenario"] == sc]
+            part = mean if sc is None else mean[mean[COL.scenario] == sc]
             part = part if world is None else part[part["appearance"] == world]
             title = ", ".join(str(v) for v in (sc, None if world is None else f"world {world}")
                               if v is not None)
             panels.append((title or None, part))
-    rates = sorted(mean["keyframe_rate_hz"].dropna().unique()) if "keyframe_rate_hz" in mean else []
+    rates = (sorted(mean[COL.keyframe_rate_hz].dropna().unique())
+             if COL.keyframe_rate_hz in mean else [])
     marker = {r: "osD^v<>p*h"[i % 10] for i, r in enumerate(rates)}
     colour = colours(mean["series"])
     with plt.rc_context(STYLE):
@@ -312,7 +316,7 @@ def pareto(df, metric: str = "ate_rmse_m_joint", cost: str = "uplink_kbps"):
         for ax, (scenario, part) in zip(axes[0], panels):
             for name in series_order(part["series"]):
                 g = part[part["series"] == name]
-                for rate, h in (g.groupby("keyframe_rate_hz") if rates else [(None, g)]):
+                for rate, h in (g.groupby(COL.keyframe_rate_hz) if rates else [(None, g)]):
                     ax.scatter(h[cost], h[metric] * CM_PER_M, color=colour[name], s=30,
                                alpha=0.85, marker=marker.get(rate, "o"), edgecolors="none")
             front = pareto_front(list(zip(part[cost], part[metric] * CM_PER_M)))
@@ -360,13 +364,13 @@ def _kbps_axis(ax, kbps: np.ndarray) -> None:
 
 FIGURES = (
     ("ate_vs_bandwidth", lambda df: bandwidth_lines(
-        df, "ate_rmse_m_joint", "final ATE RMSE, merged map (cm)",
-        reference="ate_rmse_m_joint_odom", reference_label="odometry only", log_y="auto")),
+        df, COL.ate_rmse_m_joint, "final ATE RMSE, merged map (cm)",
+        reference=COL.ate_rmse_m_joint_odom, reference_label="odometry only", log_y="auto")),
     ("online_ate_vs_bandwidth", lambda df: bandwidth_lines(
-        df, "ate_rmse_m_joint_online", "online ATE RMSE, merged (cm)",
-        reference="ate_rmse_m_joint_odom", reference_label="odometry only", log_y="auto")),
+        df, COL.ate_rmse_m_joint_online, "online ATE RMSE, merged (cm)",
+        reference=COL.ate_rmse_m_joint_odom, reference_label="odometry only", log_y="auto")),
     ("delivered_vs_bandwidth", lambda df: bandwidth_lines(
-        df, "delivered_ratio", "keyframes delivered (%)", scale=100.0, ylim=(0, 105))),
+        df, COL.delivered_ratio, "keyframes delivered (%)", scale=100.0, ylim=(0, 105))),
     ("ate_heatmap", ate_heatmaps),
     ("pareto", pareto),
 )

@@ -22,36 +22,20 @@ import json
 import math
 import os
 import shutil
-import tempfile
 import uuid
 from collections.abc import Iterable, Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from mrsim.data.tum import atomic_write_text
+from mrsim.atomic import atomic_path, atomic_write_text
 from mrsim.errors import MrsimError
+from mrsim.results import RobotSummary, RunSummary, field_name
 
 SUMMARY = "summary.json"
 RECORD = "run.json"
 ERROR = "error.txt"
 STAGE_PREFIX = ".stage-"
-
-
-@contextlib.contextmanager
-def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
-    """Yield a temp path beside ``path``; on success it replaces ``path`` (for binary writers)."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=path.suffix, dir=path.parent)
-    os.close(fd)
-    try:
-        yield Path(tmp)
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
 
 
 def write_json(path: str | os.PathLike, data: Any) -> None:
@@ -60,7 +44,12 @@ def write_json(path: str | os.PathLike, data: Any) -> None:
 
 @dataclass(frozen=True)
 class RunRecord:
-    """A finished run as stored: its id, its sweep point, and its summary."""
+    """A finished run as stored: its id, its sweep point, and its summary.
+
+    ``summary`` is the file's content as read (every key becomes a column of results.csv);
+    :attr:`result` is the same summary as a typed :class:`~mrsim.results.RunSummary`, which
+    is what the code reads its figures from.
+    """
 
     run_id: str
     point: dict
@@ -68,6 +57,10 @@ class RunRecord:
     summary: dict
     scenario: dict
     loop_counts: dict | None = None  # accepted loops by kind, from loops.csv when it exists
+
+    @property
+    def result(self) -> RunSummary:
+        return RunSummary.from_dict(self.summary)
 
 
 def _assets_in(run_dir: Path) -> dict | None:
@@ -239,6 +232,28 @@ def read_results(root: str | os.PathLike):
 
 # --- one row per run (pure) --------------------------------------------------------------
 
+
+@dataclass(frozen=True)
+class ResultColumns:
+    """The columns of results.csv that tables and figures read: summary fields (checked
+    against the typed records) and the ones :func:`result_row` derives."""
+
+    scenario: str = field_name(RunSummary, "scenario")
+    descriptor: str = field_name(RunSummary, "descriptor")
+    keyframe_rate_hz: str = field_name(RunSummary, "keyframe_rate_hz")
+    seed: str = field_name(RunSummary, "seed")
+    ate_rmse_m_joint: str = field_name(RunSummary, "ate_rmse_m_joint")
+    ate_rmse_m_joint_online: str = field_name(RunSummary, "ate_rmse_m_joint_online")
+    ate_rmse_m_joint_odom: str = field_name(RunSummary, "ate_rmse_m_joint_odom")
+    uplink_kbps: str = field_name(RobotSummary, "uplink_kbps")  # the mean over robots
+    label: str = "label"
+    link_rate_bps: str = "link_rate_bps"  # the uplink spec's capacity
+    loss: str = "loss"  # the sweep's loss axis
+    delivered_ratio: str = "delivered_ratio"  # keyframes delivered / made, all robots
+
+
+COLUMNS = ResultColumns()
+
 ROBOT_SUMS = ("keyframes", "keyframes_delivered", "uplink_bytes", "downlink_bytes",
               "loops_intra", "loops_inter", "loops_rejected", "loops_false")
 LEADING = ("run", "label", "scenario", "descriptor", "uplink", "link_rate_bps", "loss",
@@ -254,53 +269,59 @@ def result_row(record: RunRecord) -> dict[str, Any]:
     loop involves two robots and may be counted by both), and the delivery latency is the mean
     weighted by delivered keyframes.
     """
-    s, sc = record.summary, record.scenario
+    s, sc = record.result, record.scenario
     row: dict[str, Any] = {"run": record.run_id, "label": record.label}
     for key, value in record.point.items():
         row[key] = _cell(value)
     network = sc.get("network", {})
     uplink = network.get("uplink", "")
     row.update({
-        "scenario": s.get("scenario", sc.get("name", "")),
-        "descriptor": s.get("descriptor", sc.get("descriptor", "")),
+        "scenario": _first(s.scenario, sc.get("name", "")),
+        "descriptor": _first(s.descriptor, sc.get("descriptor", "")),
         "uplink": uplink,
         "link_rate_bps": link_rate_bps(uplink),
         "loss": float(record.point.get("loss", 0.0)),
-        "keyframe_rate_hz": s.get("keyframe_rate_hz", sc.get("keyframes", {}).get("rate_hz")),
-        "seed": s.get("seed", sc.get("seed")),
+        "keyframe_rate_hz": _first(s.keyframe_rate_hz, sc.get("keyframes", {}).get("rate_hz")),
+        "seed": _first(s.seed, sc.get("seed")),
         "send_policy": sc.get("send", {}).get("policy"),
         "features_window": sc.get("features", {}).get("window"),
         "features_extra": sc.get("features", {}).get("extra"),
     })
-    for key, value in _flat(s):
+    # every key of the file is a column (a summary is flattened as stored, not re-typed)
+    for key, value in _flat(record.summary):
         if key not in row and key != "robots":
             row[key] = value
-    robots = s.get("robots") or []
-    row["n_robots"] = len(robots)
-    for r in robots:
-        for key, value in _flat(r):
+    row["n_robots"] = len(s.robots)
+    for r, stored in zip(s.robots, record.summary.get("robots") or []):
+        for key, value in _flat(stored):
             if key != "name":
-                row[f"{r.get('name', '?')}.{key}"] = value
-    for key, value in _robot_aggregates(robots).items():
-        row.setdefault(key, value)
+                row[f"{r.name or '?'}.{key}"] = value
+    for key, value in _robot_aggregates(s.robots).items():
+        if row.get(key) is None:  # the summary's own total wins
+            row[key] = value
     row.update(record.loop_counts or {})
     return row
 
 
-def _robot_aggregates(robots: list[dict]) -> dict[str, Any]:
+def _first(value: Any, fallback: Any) -> Any:
+    return fallback if value is None else value
+
+
+def _robot_aggregates(robots: Iterable[RobotSummary]) -> dict[str, Any]:
+    robots = list(robots)
     out: dict[str, Any] = {}
     for key in ROBOT_SUMS:
-        vals = [r[key] for r in robots if _is_number(r.get(key))]
+        vals = [v for r in robots if _is_number(v := getattr(r, key))]
         out[key] = sum(vals) if vals else None
-    kbps = [r["uplink_kbps"] for r in robots if _is_number(r.get("uplink_kbps"))]
+    kbps = [r.uplink_kbps for r in robots if _is_number(r.uplink_kbps)]
     out["uplink_kbps"] = sum(kbps) / len(kbps) if kbps else None
     out["uplink_kbps_total"] = sum(kbps) if kbps else None
-    ate = [r["ate_rmse_m"] for r in robots if _is_number(r.get("ate_rmse_m"))]
+    ate = [r.ate_rmse_m for r in robots if _is_number(r.ate_rmse_m)]
     out["ate_rmse_m_robot_mean"] = sum(ate) / len(ate) if ate else None
     kf, got = out.get("keyframes"), out.get("keyframes_delivered")
     out["delivered_ratio"] = got / kf if kf else None
-    pairs = [(r["mean_delivery_latency_s"], r.get("keyframes_delivered") or 0) for r in robots
-             if _is_number(r.get("mean_delivery_latency_s"))]
+    pairs = [(r.mean_delivery_latency_s, r.keyframes_delivered or 0) for r in robots
+             if _is_number(r.mean_delivery_latency_s)]
     weight = sum(w for _, w in pairs)
     out["mean_delivery_latency_s"] = (
         sum(v * w for v, w in pairs) / weight if weight else (pairs[0][0] if pairs else None)

@@ -5,7 +5,8 @@ Paper: Guo, Hu, Bao, Zhang, "Descriptor Distillation for Efficient Multi-Robot S
 - RMSE table: trajectory RMSE (cm) of single-robot runs on MH1, MH2, MH3, their mean, and the
   three-robot run on MH1-3 (merged map), one row per descriptor (``experiments/paper.yaml``).
 - Bandwidth table: keyframe message frequency (Hz) and bandwidth. The paper writes "kb/s";
-  mrsim reads it as kilobytes per second (see DESIGN.md) and shows ours in kbit/s and kB/s.
+  mrsim reads it as kilobytes per second (see docs/ARCHITECTURE.md) and shows ours in kbit/s
+  and kB/s.
 
 Rows are named by a run's label when it has one, else by its descriptor; :func:`paper_method`
 maps them onto the paper's methods. The ``ccm-like`` row is an emulated CCM-SLAM-like traffic
@@ -18,7 +19,8 @@ import math
 from collections.abc import Sequence
 from pathlib import Path
 
-from mrsim.data.tum import atomic_write_text
+from mrsim.atomic import atomic_write_text
+from mrsim.experiments.store import COLUMNS as COL
 from mrsim.experiments.store import labels, read_results
 
 CM_PER_M = 100.0
@@ -57,7 +59,7 @@ def paper_method(name: str) -> str | None:
 
 def _row_names(df):
     label = labels(df)
-    return label.where(label != "", df["descriptor"].astype(str))
+    return label.where(label != "", df[COL.descriptor].astype(str))
 
 
 def _order(names: Sequence[str]) -> list[str]:
@@ -78,7 +80,7 @@ def _stats(values) -> tuple[float, float, int]:
 
 
 def rmse_table(df, *, sr_scenarios: Sequence[str] = ("mh1", "mh2", "mh3"),
-               mr_scenario: str = "mh123", metric: str = "ate_rmse_m_joint"):
+               mr_scenario: str = "mh123", metric: str = COL.ate_rmse_m_joint):
     """One row per descriptor: ours (mean, std over seeds) and the paper's, in cm."""
     import pandas as pd
 
@@ -95,7 +97,7 @@ def rmse_table(df, *, sr_scenarios: Sequence[str] = ("mh1", "mh2", "mh3"),
                 mean = sum(means) / len(means) if len(means) == len(sr_scenarios) else math.nan
                 std = math.nan
             else:
-                mean, std, n = _stats(sub.loc[sub["scenario"] == scenario, metric] * CM_PER_M)
+                mean, std, n = _stats(sub.loc[sub[COL.scenario] == scenario, metric] * CM_PER_M)
                 rec["seeds"] = max(rec["seeds"], n)
                 if col != "mr" and n:
                     means.append(mean)
@@ -119,13 +121,13 @@ def bandwidth_table(df, *, scenario: str = "mh123"):
     """Per descriptor: keyframe rate and per-robot uplink (kbit/s and kB/s) beside the paper's."""
     import pandas as pd
 
-    df = df[df["scenario"] == scenario].assign(row=lambda d: _row_names(d))
+    df = df[df[COL.scenario] == scenario].assign(row=lambda d: _row_names(d))
     out = []
     for name in _order(df["row"]):
         sub = df[df["row"] == name]
         method = paper_method(name)
-        kbps, kbps_std, n = _stats(sub["uplink_kbps"])
-        hz, _, _ = _stats(sub["keyframe_rate_hz"])
+        kbps, kbps_std, n = _stats(sub[COL.uplink_kbps])
+        hz, _, _ = _stats(sub[COL.keyframe_rate_hz])
         paper_hz, paper_kBps = PAPER_BANDWIDTH.get(method or "", (math.nan, math.nan))
         out.append({
             "row": name, "paper_method": method or "", "seeds": n, "keyframe_hz": hz,
@@ -191,7 +193,8 @@ def bandwidth_markdown(table) -> str:
     return (
         "Keyframe message frequency and per-robot uplink bandwidth (three robots, MH1-3).\n\n"
         + _markdown(header, rows) +
-        "\n\nThe paper writes \"kb/s\"; mrsim reads it as kilobytes per second (DESIGN.md), "
+        "\n\nThe paper writes \"kb/s\"; mrsim reads it as kilobytes per second "
+        "(docs/ARCHITECTURE.md), "
         "so its 224 compares with our kB/s column.\n"
     )
 

@@ -8,12 +8,13 @@ from descriptors.registry import CNN_MODELS
 from descriptors.weights import WEIGHTS_DIR
 
 
-def _param(name):
-    missing = name in CNN_MODELS and not (WEIGHTS_DIR / f"{name}.pt").is_file()
-    return pytest.param(name, marks=pytest.mark.skipif(missing, reason=f"no shipped weights for {name} yet"))
+NAMES = default_registry().names()
 
 
-NAMES = [_param(n) for n in default_registry().names()]
+def test_every_cnn_descriptor_ships_its_weights():
+    """A missing weight file is a broken checkout: it fails here (and in the contract below)."""
+    missing = [n for n in CNN_MODELS if not (WEIGHTS_DIR / f"{n}.pt").is_file()]
+    assert not missing, f"no shipped weights in {WEIGHTS_DIR} for {missing}"
 
 
 @pytest.fixture(scope="module", params=NAMES)

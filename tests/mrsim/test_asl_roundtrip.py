@@ -230,15 +230,6 @@ def test_real_micro_round_trip_copies_png_bytes(shared_data, tmp_path):
     assert not early.has_ground_truth
 
 
-def _synthetic_available() -> bool:
-    try:
-        from mrsim.data import synth
-    except ImportError:
-        return False
-    return hasattr(synth, "make_sequence") and hasattr(synth, "KNOWN_SEQUENCES")
-
-
-@pytest.mark.skipif(not _synthetic_available(), reason="mrsim.data.synth not built yet")
 def test_synthetic_round_trip(tmp_path):
     from mrsim.data.synth import make_sequence
 

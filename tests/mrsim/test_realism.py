@@ -276,12 +276,6 @@ def test_cli_prints_the_table_and_writes_the_files(tmp_path, capsys, fake_synth)
 
 
 def test_cli_builds_the_synthetic_world_with_the_appearance_asked_for(capsys, fake_synth):
-    import inspect
-
-    from mrsim.data.sources import synthetic_sequence
-
-    if "appearance" not in inspect.signature(synthetic_sequence).parameters:
-        pytest.skip("mrsim.data.sources.synthetic_sequence takes no appearance yet (issue 11)")
     rc, out, err = _run(capsys, "data", "realism", "--sequence", "MH_03", "--no-real",
                         "--appearance", "hard", "--frames", "3", "--static-pairs", "1",
                         "--moving-windows", "1")

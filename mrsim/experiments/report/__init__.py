@@ -19,7 +19,7 @@ def write_report(run_dir: str | Path, out: str | Path | None = None, *, animatio
     import matplotlib
 
     matplotlib.use("Agg")
-    from mrsim.data.tum import atomic_write_text
+    from mrsim.atomic import atomic_write_text
     from mrsim.experiments.report.animation import write_animation
     from mrsim.experiments.report.data import load_run
     from mrsim.experiments.report.figures import (

@@ -17,9 +17,9 @@ from pathlib import Path
 
 import numpy as np
 
+from mrsim.atomic import atomic_path
 from mrsim.experiments.report.data import RunData, accepted_loops
 from mrsim.experiments.report.figures import LOOP_STYLES, robot_colours
-from mrsim.experiments.store import atomic_path
 from mrsim.recorder import UPLINK_KINDS
 
 # message kind -> (marker, size, legend label); uplink kinds take their robot's colour
@@ -89,7 +89,7 @@ def write_animation(data: RunData, path: str | Path, *, max_frames: int = 120, f
     lo, hi = allxy.min(axis=0), allxy.max(axis=0)
     span = max(float((hi - lo).max()), 1.0)
     server_xy = np.array([hi[0] + 0.18 * span, hi[1] + 0.05 * span])
-    end_s = float(data.summary.get("sim_duration_s") or max(t[-1] for t, _ in paths.values()))
+    end_s = float(data.summary.sim_duration_s or max(t[-1] for t, _ in paths.values()))
     times = np.linspace(0.0, end_s, max(2, min(max_frames, int(end_s * fps) + 1)))
     frame_s = float(times[1] - times[0])
     fl = flights(data, paths, server_xy, 1.5 * frame_s)

@@ -7,7 +7,6 @@ ATE measures it (so robots whose maps were never merged show up misplaced).
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -15,6 +14,7 @@ from typing import Any
 import numpy as np
 
 from mrsim.errors import MrsimError
+from mrsim.results import RunSummary, read_summary
 
 TRAJECTORY_KINDS = ("gt", "odom", "online", "final")
 
@@ -22,7 +22,7 @@ TRAJECTORY_KINDS = ("gt", "odom", "online", "final")
 @dataclass(frozen=True, eq=False)
 class RunData:
     run_dir: Path
-    summary: dict
+    summary: RunSummary
     robots: tuple[str, ...]
     # robot -> kind -> (t_s, xyz) in the world frame (estimates aligned for display)
     trajectories: dict[str, dict[str, tuple[np.ndarray, np.ndarray]]] = field(repr=False)
@@ -56,8 +56,8 @@ def load_run(run_dir: str | Path) -> RunData:
     path = run_dir / "summary.json"
     if not path.is_file():
         raise MrsimError(f"{run_dir}: no summary.json (not a finished run folder)")
-    summary = json.loads(path.read_text())
-    robots = tuple(r["name"] for r in summary.get("robots", []))
+    summary = read_summary(path)
+    robots = tuple(r.name for r in summary.robots)
     raw: dict[str, dict[str, tuple[np.ndarray, np.ndarray]]] = {}  # times from the gt start
     for name in robots:
         files = {k: run_dir / "trajectories" / f"{name}_{k}.tum" for k in TRAJECTORY_KINDS}
@@ -151,16 +151,20 @@ def binned_rates(timeline, bin_s: float):
     return pd.concat(rows, ignore_index=True) if rows else None
 
 
-def kind_table(summary: dict) -> tuple[list[str], list[list]]:
+def kind_table(summary: RunSummary) -> tuple[list[str], list[list]]:
     """Per robot and message kind: messages made / sent / delivered and kB sent (kinds that no
     robot used are left out)."""
-    robots = summary.get("robots", [])
-    kinds = [k for k in ("keyframe", "global", "odometry", "request", "correction")
-             if any((r.get("messages_by_kind") or {}).get(k, {}).get("made") for r in robots)]
+    from mrsim.recorder import MESSAGE_KINDS
+    from mrsim.results import MessageCounts
+
+    none = MessageCounts(0, 0, 0)
+    robots = summary.robots
+    counts = [r.messages_by_kind or {} for r in robots]
+    kinds = [k for k in MESSAGE_KINDS if any(c.get(k, none).made for c in counts)]
     rows = []
-    for r in robots:
+    for r, by_kind in zip(robots, counts):
         for k in kinds:
-            c = (r.get("messages_by_kind") or {}).get(k, {})
-            rows.append([r.get("name", "?"), k, c.get("made", 0), c.get("sent", 0),
-                         c.get("delivered", 0), (r.get("bytes_by_kind") or {}).get(k, 0) / 1000])
+            c = by_kind.get(k, none)
+            rows.append([r.name or "?", k, c.made, c.sent, c.delivered,
+                         (r.bytes_by_kind or {}).get(k, 0) / 1000])
     return ["robot", "kind", "made", "sent", "delivered", "kB sent"], rows

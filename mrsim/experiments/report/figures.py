@@ -93,7 +93,7 @@ def link_figure(data: RunData, bin_s: float = 5.0):
     if not robots:
         return None
     rates = binned_rates(up, bin_s)
-    capacity_bps = (data.summary.get("link") or {}).get("rate_bps")
+    capacity_bps = data.summary.uplink_rate_bps
     with plt.rc_context(STYLE):
         fig, axes = plt.subplots(len(robots), 3, figsize=(12, 1.2 + 2.2 * len(robots)),
                                  squeeze=False, sharex=True)

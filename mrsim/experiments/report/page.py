@@ -7,6 +7,7 @@ import html
 from collections.abc import Mapping, Sequence
 
 from mrsim.experiments.report.figures import fmt
+from mrsim.results import RobotSummary, RunSummary, field_name
 
 CSS = """
 body { font-family: -apple-system, "Segoe UI", Helvetica, Arial, sans-serif; margin: 0 auto;
@@ -22,7 +23,7 @@ img { max-width: 100%; height: auto; display: block; margin: 0.6em 0; }
 .missing { color: #a33; font-style: italic; }
 """
 
-ROBOT_COLUMNS = (  # (summary key, header, digits)
+ROBOT_COLUMNS = tuple((field_name(RobotSummary, name), header, digits) for name, header, digits in (
     ("sequence", "sequence", 0), ("ate_rmse_m", "ATE final (m)", 3),
     ("ate_rmse_m_online", "ATE online (m)", 3), ("ate_rmse_m_odom", "ATE odometry (m)", 3),
     ("keyframes", "keyframes", 0), ("keyframes_delivered", "delivered", 0),
@@ -30,7 +31,7 @@ ROBOT_COLUMNS = (  # (summary key, header, digits)
     ("loops_intra", "intra loops", 0), ("loops_inter", "inter loops", 0),
     ("loops_rejected", "rejected", 0), ("loops_false", "false", 0),
     ("mean_delivery_latency_s", "mean latency (s)", 3),
-)
+))  # (RobotSummary field, header, digits)
 
 SECTIONS = {
     "trajectories": (
@@ -75,19 +76,24 @@ def _table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
     return f"<table><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>"
 
 
-def summary_tables(summary: Mapping) -> str:
-    cm = [("final", "ate_rmse_m_joint"), ("online", "ate_rmse_m_joint_online"),
-          ("odometry only", "ate_rmse_m_joint_odom")]
-    joint = [[label, fmt(summary.get(key)),
-              fmt(summary[key] * 100, 1) if isinstance(summary.get(key), (int, float)) else "—"]
-             for label, key in cm]
-    loops = [[k.replace("_", " "), fmt(summary.get(k))] for k in
-             ("loops_accepted", "loops_true", "loops_false", "loops_rejected") if k in summary]
-    robots = [[r.get("name", "?")] + [fmt(r.get(k), d) if d else fmt(r.get(k)) for k, _, d in
-                                      ROBOT_COLUMNS] for r in summary.get("robots", [])]
+def _cm(value) -> str:
+    return fmt(value * 100, 1) if isinstance(value, (int, float)) else "—"
+
+
+def summary_tables(summary: RunSummary) -> str:
+    s = summary
+    joint = [[label, fmt(value), _cm(value)] for label, value in (
+        ("final", s.ate_rmse_m_joint), ("online", s.ate_rmse_m_joint_online),
+        ("odometry only", s.ate_rmse_m_joint_odom))]
+    loops = [[label, fmt(value)] for label, value in (
+        ("loops accepted", s.loops_accepted), ("loops true", s.loops_true),
+        ("loops false", s.loops_false), ("loops rejected", s.loops_rejected))
+        if value is not None]
+    robots = [[r.name or "?"] + [fmt(getattr(r, k), d) if d else fmt(getattr(r, k))
+                                 for k, _, d in ROBOT_COLUMNS] for r in s.robots]
     from mrsim.experiments.report.data import kind_table
 
-    header, kind_rows = kind_table(dict(summary))
+    header, kind_rows = kind_table(summary)
     kinds = [[str(c) if i < 2 else fmt(c, 1) if isinstance(c, float) else str(c)
               for i, c in enumerate(row)] for row in kind_rows]
     return (
@@ -103,27 +109,30 @@ def summary_tables(summary: Mapping) -> str:
     )
 
 
-def meta_line(summary: Mapping) -> str:
-    link = summary.get("link")
-    link_text = link.get("spec", "") if isinstance(link, Mapping) else str(link or "")
+def _text(value, missing: str = "?") -> str:
+    return html.escape(missing if value is None else str(value))
+
+
+def meta_line(summary: RunSummary) -> str:
+    s = summary
+    ex = s.exchange
     parts = [
-        f"descriptor <b>{html.escape(str(summary.get('descriptor', '?')))}</b>",
-        f"uplink <b>{html.escape(link_text or '?')}</b>",
-        f"keyframes {fmt(summary.get('keyframe_rate_hz'), 1)} Hz",
-        f"send policy {html.escape(str(summary.get('send_policy', '?')))}",
-        *([f"exchange <b>{html.escape(str(ex.get('strategy')))}</b>, compression "
-           f"{html.escape(str(ex.get('compression')))}"]
-          if isinstance(ex := summary.get("exchange"), Mapping) else []),
-        f"seed {html.escape(str(summary.get('seed', '?')))}",
-        f"{html.escape(str(summary.get('dataset_source', '?')))} data",
-        f"{fmt(summary.get('sim_duration_s'), 1)} s simulated in {fmt(summary.get('wall_s'), 1)} s",
+        f"descriptor <b>{_text(s.descriptor)}</b>",
+        f"uplink <b>{_text(s.uplink_spec or None)}</b>",
+        f"keyframes {fmt(s.keyframe_rate_hz, 1)} Hz",
+        f"send policy {_text(s.send_policy)}",
+        *([f"exchange <b>{_text(ex.strategy)}</b>, compression {_text(ex.compression)}"]
+          if ex is not None else []),
+        f"seed {_text(s.seed)}",
+        f"{_text(s.dataset_source)} data",
+        f"{fmt(s.sim_duration_s, 1)} s simulated in {fmt(s.wall_s, 1)} s",
     ]
     return " · ".join(parts)
 
 
-def render(summary: Mapping, images: Mapping[str, tuple[bytes, str] | None]) -> str:
+def render(summary: RunSummary, images: Mapping[str, tuple[bytes, str] | None]) -> str:
     """The page: ``images`` maps a section name to ``(bytes, mime type)``, or None if missing."""
-    title = f"mrsim run report — {summary.get('scenario', 'run')}"
+    title = f"mrsim run report — {summary.scenario or 'run'}"
     parts = [
         "<!DOCTYPE html>", "<html lang='en'><head><meta charset='utf-8'>",
         f"<title>{html.escape(title)}</title><style>{CSS}</style></head><body>",
