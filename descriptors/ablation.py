@@ -8,6 +8,10 @@ each loss of a set of base configs, every run evaluated on every evaluation set 
 Runs are resumable: a run whose ``result.json`` exists is not trained again, and an interrupted
 training resumes from its checkpoint. All runs share one data cache (``ROOT/data``), so the
 arms see exactly the same patch pairs. ``--summary`` writes per-run rows and mean / std per arm.
+
+Configs with ``synthetic_world_pairs: N`` take their first N pairs from ``--world-pairs FILE.npz``
+(this package never imports mrsim; the file is made by ``python -m mrsim.data.synth.patch_pairs``);
+each result row records the file's content digest.
 """
 
 from __future__ import annotations
@@ -20,6 +24,8 @@ import tempfile
 from pathlib import Path
 
 import numpy as np
+
+from descriptors.errors import DescriptorError
 
 
 def _write_json(path: Path, obj) -> None:
@@ -38,36 +44,67 @@ def seeded(cfg, seed: int):
     return dataclasses.replace(cfg, seed=int(seed), name=f"{cfg.name}-s{seed}")
 
 
-def run_one(cfg, root: Path, suite, log=print) -> dict:
+def load_world_pairs(path: Path | None):
+    """The pairs of a ``python -m mrsim.data.synth.patch_pairs`` file (None without a path)."""
+    from descriptors.patchdata import PatchPairs
+
+    if path is None:
+        return None
+    if not Path(path).is_file():
+        raise DescriptorError(f"--world-pairs: file not found: {path}; expected the .npz written by "
+                              "python -m mrsim.data.synth.patch_pairs")
+    try:
+        with np.load(path) as z:
+            return PatchPairs(z["anchors"], z["positives"], z["point_ids"])
+    except (OSError, KeyError, ValueError) as exc:
+        raise DescriptorError(f"--world-pairs: {path} is not a patch-pairs .npz ({type(exc).__name__}); "
+                              "expected anchors, positives and point_ids") from None
+
+
+def world_pairs_for(cfg, world_pairs):
+    """The first ``cfg.synthetic_world_pairs`` of ``world_pairs`` (None when it asks for none)."""
+    n = int(cfg.synthetic_world_pairs)
+    if n == 0:
+        return None
+    if world_pairs is None:
+        raise DescriptorError(f"{cfg.name}: synthetic_world_pairs = {n} needs --world-pairs FILE.npz "
+                              "(python -m mrsim.data.synth.patch_pairs --pairs N --seed S --out FILE.npz)")
+    if len(world_pairs) < n:
+        raise DescriptorError(f"{cfg.name}: synthetic_world_pairs = {n}, but --world-pairs holds only "
+                              f"{len(world_pairs)} pairs")
+    return world_pairs.subset(np.arange(n))
+
+
+def run_one(cfg, root: Path, suite, log=print, world_pairs=None) -> dict:
     """Train (or resume) one run and evaluate it; returns its result row (also ``result.json``)."""
     from descriptors.cnn import load_cnn_descriptor
-    from descriptors.train import train
+    from descriptors.train import pairs_digest, train
 
     out = root / cfg.name / "result.json"
     if out.is_file():
         return json.loads(out.read_text())
+    extra = world_pairs_for(cfg, world_pairs)
     result = train(cfg, work_dir=root / cfg.name, weights_dir=root / "weights", data_dir=root / "data",
-                   progress=False, log=log)
+                   extra_pairs=extra, progress=False, log=log)
     metrics = suite.evaluate(load_cnn_descriptor(result.weights_file, binary=cfg.binary))
     row = {"run": cfg.name, "loss": cfg.loss, "teacher": cfg.teacher, "seed": cfg.seed, "steps": result.steps,
            "wall_s": round(result.wall_s, 1), "validation": result.validation, **metrics}
+    if extra is not None:
+        row["world_pairs"] = {"n": len(extra), "digest": pairs_digest(extra)}
     _write_json(out, row)
     log(f"{cfg.name}: {json.dumps({k: round(v, 3) for k, v in metrics.items()})}")
     return row
 
 
-def prepare(cfg, root: Path, log=print) -> None:
+def prepare(cfg, root: Path, log=print, world_pairs=None) -> None:
     """Build the shared patch pairs (and the teacher's codes for a distill config) once."""
     import torch
 
-    from descriptors.patchdata import make_patch_pairs, make_validation_pairs
-    from descriptors.train import _cached_pairs, _teacher_codes, load_teacher
+    from descriptors.train import _teacher_codes, load_teacher, training_pairs
 
     torch.set_num_threads(cfg.threads)
-    data_key = json.dumps([dataclasses.asdict(cfg.data), cfg.patch_data_seed], sort_keys=True)
     data = root / "data"
-    pairs = _cached_pairs(data / "train_pairs.npz", data_key, lambda: make_patch_pairs(cfg.data, cfg.patch_data_seed))
-    _cached_pairs(data / "val_pairs.npz", data_key, lambda: make_validation_pairs(cfg.data, cfg.patch_data_seed))
+    pairs, _, data_key = training_pairs(cfg, data, world_pairs_for(cfg, world_pairs))
     log(f"{cfg.name}: {len(pairs)} training pairs ready")
     if cfg.loss == "distill":
         teacher, _, teacher_file = load_teacher(cfg)
@@ -108,19 +145,33 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--data-root", type=Path, default=default_data_root())
     parser.add_argument("--prepare-only", action="store_true")
     parser.add_argument("--summary", type=Path, help="write every run's row and the per-arm mean / std")
+    parser.add_argument("--world-pairs", type=Path,
+                        help="pairs for configs with synthetic_world_pairs > 0 (python -m mrsim.data.synth.patch_pairs)")
     ns = parser.parse_args(argv)
     torch.set_num_threads(1)
     bases = [load_train_config(p) for p in ns.config]
+    world_pairs = load_world_pairs(ns.world_pairs)
     for cfg in bases:
-        prepare(cfg, ns.root)
+        prepare(cfg, ns.root, world_pairs=world_pairs)
     if ns.prepare_only:
         return 0
     suite = Suite(ns.data_root)
-    rows = [run_one(seeded(cfg, s), ns.root, suite) for cfg in bases for s in ns.seeds]
+    rows = [run_one(seeded(cfg, s), ns.root, suite, world_pairs=world_pairs) for cfg in bases for s in ns.seeds]
     if ns.summary:
         _write_json(ns.summary, {"runs": rows, "arms": summarise(rows)})
     return 0
 
 
+def cli(argv: list[str] | None = None) -> int:
+    """``main`` with user errors (a bad config, a missing file) as one line and exit status 1."""
+    import sys
+
+    try:
+        return main(argv)
+    except DescriptorError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 1
+
+
 if __name__ == "__main__":
-    raise SystemExit(main())
+    raise SystemExit(cli())

@@ -37,17 +37,55 @@ class TrainResult:
     validation: dict  # fpr95 / map on held-out pairs, real-valued and (if binary) sign codes
 
 
+def _save_npz(path: Path, **arrays) -> None:
+    """``np.savez`` through a temp file of its own (runs sharing a data folder never collide)."""
+    import os
+    import tempfile
+
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".npz", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as f:
+            np.savez(f, **arrays)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
 def _cached_pairs(path: Path, key: str, make: Callable[[], PatchPairs]) -> PatchPairs:
     if path.is_file():
         with np.load(path) as z:
             if str(z["key"]) == key:
                 return PatchPairs(z["anchors"], z["positives"], z["point_ids"])
     pairs = make()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_suffix(".tmp.npz")
-    np.savez(tmp, key=key, anchors=pairs.anchors, positives=pairs.positives, point_ids=pairs.point_ids)
-    tmp.replace(path)
+    _save_npz(path, key=key, anchors=pairs.anchors, positives=pairs.positives, point_ids=pairs.point_ids)
     return pairs
+
+
+def pairs_digest(pairs: PatchPairs) -> str:
+    """A content digest of a pair set (16 hex digits of SHA-256)."""
+    import hashlib
+
+    h = hashlib.sha256()
+    for array in (pairs.anchors, pairs.positives, pairs.point_ids):
+        h.update(np.ascontiguousarray(array).tobytes())
+    return h.hexdigest()[:16]
+
+
+def training_pairs(cfg: TrainConfig, data_dir: Path, extra_pairs: PatchPairs | None = None):
+    """``(training pairs, validation pairs, data key)`` of ``cfg``, cached in ``data_dir``; the
+    key names the generated data and, when given, the extra (synthetic world) pairs' digest."""
+    data_seed = cfg.patch_data_seed
+    data_key = json.dumps([dataclasses.asdict(cfg.data), data_seed], sort_keys=True)
+    pairs = _cached_pairs(data_dir / "train_pairs.npz", data_key, lambda: make_patch_pairs(cfg.data, data_seed))
+    validation = _cached_pairs(
+        data_dir / "val_pairs.npz", data_key, lambda: make_validation_pairs(cfg.data, data_seed)
+    )
+    if extra_pairs is not None and len(extra_pairs):
+        pairs = concat_pairs([pairs, extra_pairs])
+        data_key = json.dumps([data_key, pairs_digest(extra_pairs)])
+    return pairs, validation, data_key
 
 
 def _lr_factor(cfg: TrainConfig, step: int) -> float:
@@ -132,9 +170,7 @@ def _teacher_codes(teacher, teacher_file: Path, pairs: PatchPairs, cache_dir: Pa
     for patches in (pairs.anchors, pairs.positives):
         d = describe_patches(teacher, patches, threads=threads)
         codes.append(d / np.maximum(np.linalg.norm(d, axis=1, keepdims=True), 1e-12))
-    tmp = path.with_suffix(".tmp.npz")
-    np.savez(tmp, key=key, a=codes[0], p=codes[1])
-    tmp.replace(path)
+    _save_npz(path, key=key, a=codes[0], p=codes[1])
     return torch.from_numpy(codes[0]), torch.from_numpy(codes[1])
 
 
@@ -172,14 +208,7 @@ def train(
     data_dir = Path(data_dir) if data_dir is not None else work_dir
     data_dir.mkdir(parents=True, exist_ok=True)
     fingerprint = config_fingerprint(cfg)
-    data_seed = cfg.patch_data_seed
-    data_key = json.dumps([dataclasses.asdict(cfg.data), data_seed], sort_keys=True)
-    pairs = _cached_pairs(data_dir / "train_pairs.npz", data_key, lambda: make_patch_pairs(cfg.data, data_seed))
-    if extra_pairs is not None and len(extra_pairs):
-        pairs = concat_pairs([pairs, extra_pairs])
-    validation = _cached_pairs(
-        data_dir / "val_pairs.npz", data_key, lambda: make_validation_pairs(cfg.data, data_seed)
-    )
+    pairs, validation, data_key = training_pairs(cfg, data_dir, extra_pairs)
     if len(pairs) < cfg.batch_size:
         raise DescriptorError(f"only {len(pairs)} training pairs, fewer than batch_size {cfg.batch_size}")
     log(f"{cfg.name}: {len(pairs)} training pairs, {len(validation)} validation pairs")

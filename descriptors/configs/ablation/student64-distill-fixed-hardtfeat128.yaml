@@ -15,10 +15,10 @@ lr_schedule: linear
 seed: 11
 data_seed: 1
 synthetic_world_pairs: 0  # the old hall's textures hold crops of motorcycle_left (train/test rule)
-teacher_centre: true  # fault 1: HardTFeat codes fill a cone (mean code norm 0.85): centre, renormalise
+teacher_centre: true  # fault 2: HardTFeat codes fill a cone (mean code norm 0.85): centre, renormalise
 loss_weights:
   alpha_b: 0.1
   beta: 2.0   # the paper's weight of L_distillation
   gamma: 0.001  # weight of L_Bin (squared bits) inside L_distillation, as shipped
-  bin_soft_sign_eps: 0.0  # fault 2: eps 1e-5 = a hard sign with spiky gradients; 0 -> 1/sqrt(D)
+  bin_soft_sign_eps: 0.0  # fault 1: eps 1e-5 = a hard sign with spiky gradients; 0 -> 1/sqrt(D)
 summary: "Ablation arm (c), teacher hardtfeat128 centred, smooth soft sign in L_Bin: the full loss L_basic + beta * (L_Real + gamma * L_Bin)."
