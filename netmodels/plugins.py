@@ -299,6 +299,32 @@ class ModelLink:
         return f"ModelLink({self.name!r}, {self.spec})"
 
 
+def simulate_plugin_trace(spec: PluginLinkSpec, sends, seed: int = 0) -> list[float | None]:
+    """``simulate_trace`` for a plugin link: per ``(t_send_s, size_bytes)``, in time order, the
+    delivery time or ``None`` (lost), through :class:`ModelLink` with ``default_rng(seed)``."""
+    import simpy
+
+    sends = [(float(t), n) for t, n in sends]
+    if any(b[0] < a[0] for a, b in zip(sends, sends[1:])):
+        raise NetmodelsError("sends must be in time order (t_send_s never decreasing)")
+    env = simpy.Environment()
+    link = ModelLink(env, spec, np.random.default_rng(seed), "replay")
+    out: list[float | None] = [None] * len(sends)
+
+    def record(ev) -> None:
+        out[ev.value.message_id] = ev.value.t_delivered_s
+
+    def sender():
+        for i, (t, size) in enumerate(sends):
+            if t > env.now:
+                yield env.timeout(t - env.now)
+            link.send(i, size).callbacks.append(record)
+
+    env.process(sender())
+    env.run()
+    return out
+
+
 def make_link(env, spec, rng: np.random.Generator | None, name: str = ""):
     """The link of ``spec``: a netmodels ``Link``, or a plugin's :class:`ModelLink`."""
     if isinstance(spec, PluginLinkSpec):

@@ -46,7 +46,10 @@ def replay_file(spec_text: str, seed: int, path: str) -> str:
         header, rows, sends = parse_sends_csv(sys.stdin.read(), "<stdin>")
     else:
         header, rows, sends = read_sends_csv(path)
-    return replay_csv_text(header, rows, simulate_trace(spec, sends, seed=seed))
+    from netmodels.plugins import PluginLinkSpec, simulate_plugin_trace  # issue 17
+
+    replay = simulate_plugin_trace if isinstance(spec, PluginLinkSpec) else simulate_trace
+    return replay_csv_text(header, rows, replay(spec, sends, seed=seed))
 
 
 def _replay(args) -> int:

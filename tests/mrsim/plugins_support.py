@@ -14,6 +14,22 @@ ROOT = Path(__file__).resolve().parents[2]
 EXAMPLE = ROOT / "examples" / "plugin_example"
 
 
+class Overtaking:
+    """A broken link model: every second message takes a shortcut, overtaking the one before."""
+
+    rate_bps = None
+
+    def __init__(self, args, rng):
+        self.n = 0
+
+    def transmit(self, t_send_s, size_bytes):
+        from netmodels.plugins import Transmission
+
+        self.n += 1
+        delay = 0.001 if self.n % 2 == 0 else 0.5
+        return Transmission(t_send_s, t_send_s + delay, size_bytes)
+
+
 def write_dist(root: Path, name: str, version: str, entry_points: dict[str, dict[str, str]],
                modules: dict[str, str]) -> Path:
     """``root`` with ``<name>-<version>.dist-info`` and each ``module -> source``."""

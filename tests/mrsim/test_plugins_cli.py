@@ -30,7 +30,8 @@ BAD_MODULE = """
 
     from descriptors.plugins import DescriptorPlugin
     from mrsim_plugin_example.descriptor import RandomProjectionSift
-    from netmodels.plugins import LinkPlugin, Transmission
+    from netmodels.plugins import LinkPlugin
+    from tests.mrsim.plugins_support import Overtaking
 
 
     class Wide(RandomProjectionSift):
@@ -52,18 +53,6 @@ BAD_MODULE = """
 
     def bad_policy(frames, spec):
         return np.ones(3, dtype=bool)
-
-
-    class Overtaking:
-        rate_bps = None
-
-        def __init__(self, args, rng):
-            self.n = 0
-
-        def transmit(self, t_send_s, size_bytes):
-            self.n += 1
-            delay = 0.001 if self.n % 2 == 0 else 0.5
-            return Transmission(t_send_s, t_send_s + delay, size_bytes)
 
 
     OVERTAKING = LinkPlugin(Overtaking)
@@ -165,3 +154,46 @@ def test_a_short_run_with_plugin_descriptor_policy_and_link(dists, cache, tmp_pa
     for r in s["robots"]:  # stride at 4 Hz on the 20 Hz camera: frames 0, 5, 10, ... of 3 s
         assert r["keyframes"] == 13
         assert 0 < r["keyframes_delivered"] <= r["keyframes"]
+
+
+def test_bad_policy_and_link_plugins_stop_a_run_with_one_line(dists, tmp_path):
+    """brief256 on the shared cache (warm): the policy fails before the simulation, the link
+    inside it; neither with a traceback."""
+    tiny = str(ROOT / "scenarios" / "tiny.yaml")
+    common = ("--set", "duration_s=3", "--workers", "1", "--quiet")
+    assert_one_line_error(mrsim_cli("run", tiny, "--set", "keyframes.policy=badpolicy", *common,
+                                    "--out", str(tmp_path / "a"), paths=dists["bad"]),
+                          "keyframe policy plugin 'badpolicy' (bad-plugins 0.9): returned shape "
+                          "(3,) dtype bool; expected a (")
+    assert_one_line_error(mrsim_cli("run", tiny, "--link", "plugin:overtaking", *common,
+                                    "--out", str(tmp_path / "b"), paths=dists["bad"]),
+                          "link plugin 'overtaking' (bad-plugins 0.9): a message arrived at",
+                          "a link keeps FIFO order within a flow")
+
+
+@pytest.mark.slow
+def test_a_descriptor_going_wrong_inside_a_run_is_one_line(dists, cache, tmp_path):
+    built = mrsim_cli("vocab", "build", "--descriptor", "wide", "--views-per-image", "1",
+                      "--depth", "2", paths=dists["bad"], env=cache)
+    assert built.returncode == 0, built.stderr
+    proc = mrsim_cli("run", str(ROOT / "scenarios" / "tiny.yaml"), "--descriptor", "wide",
+                     "--set", "duration_s=3", "--workers", "2", "--quiet", "--out",
+                     str(tmp_path / "run"), paths=dists["bad"], env={**cache, "BAD_PLUGINS_WIDE": "1"})
+    assert_one_line_error(proc, "descriptor plugin 'wide' (bad-plugins 0.9): returned descriptors "
+                                "of shape (", "its wire size bits=64 binary=True means (")
+
+
+def test_link_replay_and_parse_take_a_plugin(dists, tmp_path, monkeypatch, capsys):
+    from mrsim.cli import main
+
+    for path in dists["good"]:
+        monkeypatch.syspath_prepend(str(path))
+    trace = tmp_path / "sends.csv"
+    trace.write_text("t_send_s,size_bytes\n0,1000\n0,1000\n0.5,200\n")
+    spec = "plugin:toy-radio:rate_kbps=64;latency_ms=0;loss=0"
+    assert main(["link", "replay", "--link", spec, str(trace)]) == 0
+    rows = capsys.readouterr().out.splitlines()[1:]  # 1042 wire bytes each at 64 kbit/s
+    assert [float(r.split(",")[2]) for r in rows] == pytest.approx(
+        [1042 * 8 / 64e3, 2 * 1042 * 8 / 64e3, 0.5 + 242 * 8 / 64e3])
+    assert main(["link", "parse", spec]) == 0
+    assert '"package": "mrsim-plugin-example 0.1.0"' in capsys.readouterr().out

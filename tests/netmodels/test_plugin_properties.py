@@ -21,6 +21,7 @@ from hypothesis import strategies as st
 
 from netmodels.errors import NetmodelsError
 from netmodels.plugins import LinkPlugin, PluginLinkSpec, Transmission, find_plugins, load_plugin, make_link
+from tests.mrsim.plugins_support import Overtaking
 from tests.netmodels.helpers import send_traces
 from tests.netmodels.test_properties import SETTINGS
 
@@ -140,20 +141,6 @@ def test_same_seed_same_result(plugin_specs, data, sends, seed):
     assert a == b
 
 
-class _Overtaking:
-    """A broken model: every second message takes a shortcut and overtakes the one before."""
-
-    rate_bps = None
-
-    def __init__(self, args, rng):
-        self.n = 0
-
-    def transmit(self, t_send_s, size_bytes):
-        self.n += 1
-        delay = 0.001 if self.n % 2 == 0 else 0.5
-        return Transmission(t_send_s, t_send_s + delay, size_bytes)
-
-
 def _one_spec(factory, name="bad"):
     from netmodels.plugins import parse_plugin_link
 
@@ -162,7 +149,7 @@ def _one_spec(factory, name="bad"):
 
 def test_a_model_that_breaks_fifo_stops_the_run_with_one_line():
     with pytest.raises(NetmodelsError) as err:
-        _replay(_one_spec(_Overtaking), [(0.0, 100), (0.01, 100)], 0)
+        _replay(_one_spec(Overtaking), [(0.0, 100), (0.01, 100)], 0)
     msg = str(err.value)
     assert msg.startswith("link plugin 'bad' (badpkg 0.1): a message arrived at 0.011000 s, "
                           "before one sent earlier (0.500000 s)") and "\n" not in msg
