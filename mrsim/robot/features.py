@@ -112,9 +112,12 @@ def weights_token(descriptor_name: str) -> str | None:
     path = WEIGHTS_DIR / f"{descriptor_name}.pt"
     if path.is_file():
         return file_token(path)
-    from descriptors import default_registry  # plugins, torchscript: files (issue 17)
+    from descriptors import DescriptorError, default_registry  # plugins, torchscript: files
 
-    return default_registry().info(descriptor_name).digest
+    try:
+        return default_registry().info(descriptor_name).digest
+    except DescriptorError:  # not a registered name: nothing to digest
+        return None
 
 
 def _pose_tokens(sequence: Sequence) -> list[str]:
