@@ -23,4 +23,4 @@ runs:
   - {label: mesh-6m-2M, architecture: decentralised, mesh.link: "2Mbps,2ms,reliable", mesh.range_m: 6}
   - {label: mesh-12m-2M, architecture: decentralised, mesh.link: "2Mbps,2ms,reliable", mesh.range_m: 12}
   # distance-dependent 802.11g (-10 dBm, exponent 5): up to 27 Mbit/s, out of range at ~4.3 m
-  - {label: mesh-wifi, architecture: decentralised, mesh.link: "pathloss=wifi-80211g:tx-power=-10:exponent=5,2ms,reliable", mesh.range_m: null}
+  - {label: mesh-wifi, architecture: decentralised, mesh.link: "pathloss=wifi-80211g:tx-power=-10:exponent=5,2ms,reliable:retries=7:rto-init=20ms:rto-min=10ms:rto-max=100ms", mesh.range_m: null}
