@@ -130,7 +130,10 @@ def run_scenario(sc: Scenario, out_dir: str | Path | None = None, *, quiet: bool
     n_kf = sum(len(p.keyframes) for p in prepared)
     fb.stage(f"{len(prepared)} robots ready ({', '.join(r.source for r in sc.robots)}): "
              f"{sum(len(p.frames) for p in prepared)} frames, {n_kf} keyframes")
-    progress = fb.counter(f"features ({sc.descriptor}, rendering + describing)", "keyframes",
+    synthetic = [str(r.source).startswith("synthetic:") for r in sc.robots]
+    frames_from = "rendering" if all(synthetic) else "reading" if not any(synthetic) else \
+        "rendering or reading"
+    progress = fb.counter(f"features ({sc.descriptor}, {frames_from} + describing)", "keyframes",
                           note=f" of {n_kf} not in the cache")
     if not prefetch_features(prepared, sc, workers=workers, quiet=quiet, on_progress=progress):
         fb.stage(f"features ({sc.descriptor}): all {n_kf} keyframes in the cache")
