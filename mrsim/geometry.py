@@ -1,7 +1,7 @@
 """Small SE(3) / SO(3) helpers on plain numpy arrays.
 
-Conventions (DESIGN.md): ``T_a_b`` is a 4x4 homogeneous matrix mapping points in frame b to
-frame a; quaternions are ``xyzw`` (scipy and TUM order). Every function accepts one pose
+Conventions (docs/ARCHITECTURE.md): ``T_a_b`` is a 4x4 homogeneous matrix mapping points in
+frame b to frame a; quaternions are ``xyzw`` (scipy and TUM order). Every function accepts one pose
 ``(4, 4)`` or a stack ``(N, 4, 4)`` (rotations ``(3, 3)`` or ``(N, 3, 3)``) and keeps that shape.
 Yaw is the heading of the ZYX (yaw-pitch-roll) decomposition ``R = Rz(yaw) Ry(pitch) Rx(roll)``:
 the rotation about gravity, which visual-inertial odometry cannot observe.

@@ -1,7 +1,8 @@
 """Plain data types shared by every dataset source.
 
-Conventions (DESIGN.md): dataset timestamps are integer nanoseconds; ``T_a_b`` maps points in
-frame b to frame a; quaternions are stored ``xyzw`` (scipy/TUM order) unless a name says ``wxyz``.
+Conventions (docs/ARCHITECTURE.md): dataset timestamps are integer nanoseconds; ``T_a_b`` maps
+points in frame b to frame a; quaternions are stored ``xyzw`` (scipy/TUM order) unless a name
+says ``wxyz``.
 """
 
 from __future__ import annotations

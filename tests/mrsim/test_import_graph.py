@@ -145,6 +145,8 @@ def test_netmodels_and_descriptors_never_import_mrsim_or_each_other(graph):
         assert not foreign, f"{module} imports {sorted(foreign)}"
 
 
-def test_runner_and_evaluate_do_not_import_each_other(graph):
-    assert "mrsim.evaluate" not in graph["mrsim.runner"]
+def test_the_run_pipeline_points_one_way(graph):
+    """The runner calls the evaluation; the evaluation and the results know nothing of it."""
     assert "mrsim.runner" not in graph["mrsim.evaluate"]
+    results_imports = graph["mrsim.results"] - {"mrsim.errors"}
+    assert not results_imports, f"mrsim.results must stay neutral: {sorted(results_imports)}"
