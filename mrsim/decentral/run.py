@@ -11,6 +11,7 @@ figures), and the files only a mesh has (written before ``summary.json``):
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 
@@ -24,14 +25,13 @@ def simulate_and_evaluate(sc, prepared, robot_rngs, server_rngs, wall0: float):
     beliefs = belief_rows(sim)
     loops = loop_latencies(sim)
     dec = decentral_summary(sim, beliefs, loops)
-    result.summary["architecture"] = "decentralised"
-    result.summary["mesh"] = {"link": sc.mesh.link, "range_m": dec.pop("range_m"),
-                              "medium": sc.network.medium}
-    for r, extra in zip(result.summary["robots"], dec["robots"]):
-        r["decentral"] = extra
-    dec.pop("robots")
+    mesh = {"link": sc.mesh.link, "range_m": dec.pop("range_m"), "medium": sc.network.medium}
+    robots = tuple(r.with_extra(decentral=extra)
+                   for r, extra in zip(result.summary.robots, dec.pop("robots")))
     dec.pop("robot_names")
-    result.summary["decentral"] = dec
+    summary = dataclasses.replace(result.summary, robots=robots).with_extra(
+        architecture="decentralised", mesh=mesh, decentral=dec)
+    result = dataclasses.replace(result, summary=summary)
     sim.tables = {"beliefs": beliefs, "loops": loops}
     return sim, result
 
