@@ -4,7 +4,7 @@
 2. the connected components over time: one row per robot, coloured by its component's
    optimiser (the lowest robot id of the component);
 3. bytes relayed per relay node per second (routed hops of others' messages);
-4. per robot, the ATE of what it believes about the team (``beliefs.csv``).
+4. per robot, the error of where it believes its team is now (``beliefs.csv``).
 
 ``python -m mrsim.decentral.figures RUN_DIR`` writes it for a finished run.
 """
@@ -83,9 +83,10 @@ def write_mesh_figure(run_dir: str | Path, out: str | Path | None = None) -> Pat
     for r in robots:
         g = beliefs[beliefs["robot"] == r]
         ax.plot(g["t_s"], g["team_ate_m"], color=colour[r], label=r)
-    ax.set_ylabel("team ATE (m)")
+    ax.set_ylabel("team error (m)")
     ax.set_xlabel("simulation time (s)")
-    ax.set_title("what each robot believes about the team: ATE of its map", fontsize=10)
+    ax.set_title("what each robot believes about the team: error of where its map's robots "
+                 "are now", fontsize=10)
     ax.legend(fontsize=8, loc="upper left")
     ax.set_xlim(0, end)
     fig.tight_layout()

@@ -1,13 +1,15 @@
 """What a decentralised run reports beyond a centralised one (``summary.json`` "decentral").
 
 - Per robot, over time (``beliefs.csv``, a row per robot per second): its component, its
-  optimiser, the keyframes and loops it holds, and the ATE of what it believes about the team:
-  every robot of its map (the latest result it applied) placed by that result, each robot's
-  keyframes up to the newest the believer holds, aligned together (SE3) to ground truth. A
-  robot with no result yet believes in its own odometry alone.
+  optimiser, the keyframes and loops it holds, and the error of what it believes about the
+  team *now*: where each robot of its map (the latest result it applied) is, i.e. that robot's
+  newest keyframe the believer holds, placed by the result, against where it truly was. All of
+  a believer's samples share one SE3 alignment to ground truth (as a single robot's online
+  ATE); ``team_ate_m`` in the summary is the RMSE over all of them. A robot with no result yet
+  believes in its own odometry alone.
 - Per robot: bytes it transmitted (own and relayed hop by hop, from the links' counters), of
   which relayed for others (hops of others' messages) and forwarded (others' globals and loops
-  it gossiped on), the mean and final team ATE.
+  it gossiped on), the team ATE over the run and at the end.
 - Loops: from verification to each robot holding it; latency to *every* robot (None for a loop
   some robot never learnt).
 """
@@ -18,44 +20,62 @@ import numpy as np
 
 
 def _team_points(sample, states) -> tuple[np.ndarray, np.ndarray]:
+    """Where the believer thinks each robot of its map is now (that robot's newest keyframe
+    it holds, placed by the latest result), and where that keyframe truly was."""
     est, gt = [], []
     for j, T_self0_odom in sorted(sample.team.items()):
         s = states[j]
-        n = sample.globals_held[j]  # its own too: admitted as made
-        kfs = [k for k in range(n) if k in s.kf_frame_pos]
-        if not kfs:
+        k = sample.globals_held[j] - 1  # its own too: admitted as made
+        if k < 0 or k not in s.kf_frame_pos:
             continue
-        pos = np.array([s.kf_frame_pos[k] for k in kfs])
-        est.append((T_self0_odom @ s.T_odom_body[pos])[:, :3, 3])
-        gt.append(s.T_world_body_gt[pos][:, :3, 3])
-    if not est:
-        return np.zeros((0, 3)), np.zeros((0, 3))
-    return np.vstack(est), np.vstack(gt)
+        pos = s.kf_frame_pos[k]
+        est.append((T_self0_odom @ s.T_odom_body[pos])[:3, 3])
+        gt.append(s.T_world_body_gt[pos][:3, 3])
+    return np.array(est).reshape(-1, 3), np.array(gt).reshape(-1, 3)
 
 
-def team_ate_m(sample, states) -> float | None:
-    """RMSE of the believer's team map against ground truth, one SE3 alignment (None with
-    fewer than 3 keyframe positions)."""
+def team_errors(samples, states) -> list[float | None]:
+    """Per sample of one believer: the RMSE of its team positions, under ONE SE3 alignment of
+    all its samples to ground truth (as the online ATE of a single robot); None for a sample
+    with no position, or all None with fewer than 3 positions over the run."""
     from mrsim.metrics import umeyama_alignment
 
-    est, gt = _team_points(sample, states)
+    pts = [_team_points(b, states) for b in samples]
+    est = np.vstack([e for e, _ in pts])
+    gt = np.vstack([g for _, g in pts])
     if len(est) < 3:
-        return None
+        return [None] * len(samples)
     R, t, _ = umeyama_alignment(est, gt)
-    err = est @ R.T + t - gt
-    return float(np.sqrt((err ** 2).sum(axis=1).mean()))
+    out = []
+    for e, g in pts:
+        err = e @ R.T + t - g
+        out.append(float(np.sqrt((err ** 2).sum(axis=1).mean())) if len(e) else None)
+    return out
 
 
 def belief_rows(sim) -> list[dict]:
     names = [s.name for s in sim.states]
+    by_robot: dict[int, list] = {}
+    for b in sim.beliefs:
+        by_robot.setdefault(b.robot, []).append(b)
+    errors = {r: iter(team_errors(bs, sim.states)) for r, bs in by_robot.items()}
     rows = []
     for b in sim.beliefs:
         rows.append({"t_s": b.t_s, "robot": names[b.robot],
                      "component": " ".join(names[r] for r in b.component),
                      "optimiser": names[b.optimiser],
                      "keyframes_held": int(sum(b.globals_held)), "loops_held": b.loops_held,
-                     "robots_in_map": len(b.team), "team_ate_m": team_ate_m(b, sim.states)})
+                     "robots_in_map": len(b.team), "team_ate_m": next(errors[b.robot])})
     return rows
+
+
+def team_ate_m(rows: list[dict]) -> float | None:
+    """RMSE over every team position a robot believed during the run (its rows)."""
+    e = [r["team_ate_m"] for r in rows if r["team_ate_m"] is not None]
+    n = [r["robots_in_map"] for r in rows if r["team_ate_m"] is not None]
+    if not e:
+        return None
+    return float(np.sqrt(np.average(np.square(e), weights=n)))
 
 
 def loop_latencies(sim) -> list[dict]:
@@ -102,7 +122,7 @@ def decentral_summary(sim, beliefs: list[dict], loops: list[dict]) -> dict:
             "bytes_originated": own,
             "bytes_relayed": sent - own,
             "bytes_forwarded": forwarded,
-            "team_ate_m_mean": _stats(team)["mean"],
+            "team_ate_m": team_ate_m([b for b in beliefs if b["robot"] == s.name]),
             "team_ate_m_final": team[-1] if team else None,
             "robots_in_map_final": next((b["robots_in_map"] for b in reversed(beliefs)
                                          if b["robot"] == s.name), 1),

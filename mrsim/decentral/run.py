@@ -26,7 +26,7 @@ def simulate_and_evaluate(sc, prepared, robot_rngs, server_rngs, wall0: float):
     loops = loop_latencies(sim)
     dec = decentral_summary(sim, beliefs, loops)
     mesh = {"link": sc.mesh.link, "range_m": dec.pop("range_m"), "medium": sc.network.medium}
-    robots = tuple(r.with_extra(decentral=extra)
+    robots = tuple(_delivery_by_holding(r, extra, sim).with_extra(decentral=extra)
                    for r, extra in zip(result.summary.robots, dec.pop("robots")))
     dec.pop("robot_names")
     summary = dataclasses.replace(result.summary, robots=robots).with_extra(
@@ -34,6 +34,16 @@ def simulate_and_evaluate(sc, prepared, robot_rngs, server_rngs, wall0: float):
     result = dataclasses.replace(result, summary=summary)
     sim.tables = {"beliefs": beliefs, "loops": loops}
     return sim, result
+
+
+def _delivery_by_holding(robot, extra: dict, sim):
+    """A keyframe counts as delivered once another robot holds its global (the first to),
+    however many copies the gossip sent; its latency is until then."""
+    sent = {m.id for m in sim.recorder.messages
+            if m.robot == robot.name and m.kind == "global" and m.t_sent_s is not None}
+    return dataclasses.replace(robot, keyframes_sent=len(sent),
+                               keyframes_delivered=extra["keyframes_shared"],
+                               mean_delivery_latency_s=extra["keyframe_first_peer_latency_s"])
 
 
 def write_decentral_files(out_dir: Path, sim) -> None:
