@@ -1,5 +1,5 @@
 """``mrsim run SCENARIO.yaml [--link SPEC] [--descriptor NAME] [--keyframe-rate HZ] [--seed N]
-[--out DIR] [--set key=value ...] [--report]``"""
+[--out DIR] [--set key=value ...] [--report] [--rerun FILE.rrd [--rerun-images N]]``"""
 
 from __future__ import annotations
 
@@ -20,6 +20,10 @@ def add_parser(sub) -> None:
                    help="override any scenario field by dotted path, e.g. server.min_inliers=30")
     p.add_argument("--workers", type=int, help="processes for cold feature extraction")
     p.add_argument("--report", action="store_true", help="also write report.html")
+    p.add_argument("--rerun", metavar="FILE.rrd",
+                   help="also write a Rerun recording of the run (needs mrsim[rerun])")
+    p.add_argument("--rerun-images", type=int, default=0, metavar="N",
+                   help="with --rerun: every N-th keyframe's cam0 image and features (0: none)")
     p.add_argument("--build-vocab", action="store_true",
                    help="build the descriptor's vocabulary into the cache first if it has none")
     p.add_argument("--quiet", action="store_true", help="print nothing but errors")
@@ -55,12 +59,17 @@ def _main(args) -> int:
     from mrsim.cli.vocab import ensure_vocabulary  # before any work: none -> one line
 
     ensure_vocabulary(sc.descriptor, build=args.build_vocab, quiet=args.quiet)
+    from mrsim.experiments.report.rerun import check_rerun_args, write_rerun
+
+    check_rerun_args(args.rerun, args.rerun_images)  # before the run: a bad path is one line
     out = Path(args.out) if args.out else Path("runs") / sc.name
     result = run_scenario(sc, out, quiet=args.quiet, workers=args.workers)
     if args.report:
         from mrsim.experiments.report import write_report
 
         write_report(out)
+    if args.rerun:
+        write_rerun(out, args.rerun, images_every=args.rerun_images, base_dir=sc.base_dir)
     if not args.quiet:
         print(summary_table(result.summary))
         print(f"wrote {out}/summary.json, trajectories/, messages.csv, loops.csv")
