@@ -68,6 +68,27 @@ def test_decentralised_team_closes_loops_and_shares_them(mesh_run):
     assert {"global", "hello", "request", "keyframe", "loop", "correction"} <= kinds
     for f in ("loop_knowledge.csv", "mesh_contacts.csv", "components.csv", "relayed.csv"):
         assert (out / f).exists(), f
+    from mrsim.decentral.figures import write_mesh_figure
+
+    png = write_mesh_figure(out)
+    assert png == out / "mesh.png" and png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+@pytest.mark.slow
+def test_ten_robots_fit_in_memory(tmp_path):
+    """mh12345x2_mesh (ten robots, multi-hop) for 30 s: the run's peak memory stays far below
+    the machine's 24 GB (a full run was measured separately, see the README)."""
+    import resource
+
+    ten = ROOT / "scenarios" / "mh12345x2_mesh.yaml"
+    from mrsim.cli import main
+
+    out = tmp_path / "ten"
+    assert main(["run", str(ten), "--out", str(out), "--quiet", "--workers", "1",
+                 "--set", "duration_s=30"]) == 0
+    s = json.loads((out / "summary.json").read_text())
+    assert len(s["robots"]) == 10
+    assert resource.getrusage(resource.RUSAGE_SELF).ru_maxrss < 6 * 1024 * 1024  # kB: 6 GB
 
 
 def test_decentralised_run_is_deterministic(mesh_run, tmp_path):
