@@ -273,3 +273,18 @@ def test_torchscript_bad_files_are_one_line(tmp_path):
             reg.info(f"torchscript:{tmp_path / file}")
         msg = str(err.value)
         assert "\n" not in msg and needle.format(d=tmp_path) in msg, msg
+
+
+@pytest.mark.parametrize("name", [n for n in __import__("descriptors").default_registry().names()
+                                  if __import__("descriptors").default_registry().info(n).origin == "built-in"])
+def test_every_built_in_passes_the_contract_function(name, image):
+    """``mrsim descriptors check`` holds plugins to what the built-ins meet."""
+    from descriptors.registry import CNN_MODELS
+    from descriptors.weights import WEIGHTS_DIR
+
+    if name in CNN_MODELS and not (WEIGHTS_DIR / f"{name}.pt").is_file():
+        pytest.skip(f"no shipped weights for {name}")
+    from descriptors import default_registry
+
+    results = check_descriptor(default_registry(), name, image)
+    assert all(r.ok for r in results), results
