@@ -275,10 +275,10 @@ def test_torchscript_bad_files_are_one_line(tmp_path):
         assert "\n" not in msg and needle.format(d=tmp_path) in msg, msg
 
 
-@pytest.mark.parametrize("name", [n for n in __import__("descriptors").default_registry().names()
-                                  if __import__("descriptors").default_registry().info(n).origin == "built-in"])
-def test_every_built_in_passes_the_contract_function(name, image):
-    """``mrsim descriptors check`` holds plugins to what the built-ins meet."""
+@pytest.mark.parametrize("name", ["brief256", "orb256", "sift128", "student64", "teacher128"])
+def test_built_ins_pass_the_contract_function(name, image):
+    """``mrsim descriptors check`` holds plugins to what the built-ins meet (binary and float,
+    classical and CNN; test_contract.py checks every built-in more closely)."""
     from descriptors.registry import CNN_MODELS
     from descriptors.weights import WEIGHTS_DIR
 
