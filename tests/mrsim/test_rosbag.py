@@ -238,3 +238,45 @@ def test_a_missing_bag_is_named(tmp_path, capsys):
     rc = main(["data", "info", str(tmp_path / "broken.bag")])
     err = capsys.readouterr().err
     assert rc == 1 and err.startswith("mrsim: error: cannot read rosbag") and err.count("\n") == 1
+
+
+# -- real EuRoC data in a bag ---------------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def micro_bag(shared_data, tmp_path_factory):
+    """The real V1_01 micro ASL folder (4.7 s, distorted stereo, 200 Hz IMU) as a ROS1 bag."""
+    asl = shared_data / "euroc_v101_micro"
+    bag = write_bag(EurocSequence(asl), tmp_path_factory.mktemp("micro") / "V1_01_easy.bag")
+    return asl, bag, shared_data / "euroc_gt" / "V1_01_easy_original.txt"
+
+
+def test_a_real_euroc_bag_reads_back_with_euroc_default_calibration(micro_bag):
+    asl_path, bag_path, gt = micro_bag
+    asl = EurocSequence(asl_path, ground_truth=gt)
+    bag = RosbagSequence(bag_path, ground_truth=gt)  # no calibration: EuRoC's values
+    assert bag.name == "V1_01" and bag.calibration == "EuRoC VI-sensor defaults"
+    assert bag.cam0 == asl.cam0 and bag.cam1 == asl.cam1
+    assert np.array_equal(bag.frame_t_ns, asl.frame_t_ns)
+    assert np.array_equal(bag.cam1_t_ns, asl.cam1_t_ns)  # cam1's rows without a PNG stay out
+    for i in (0, 50, len(asl.frame_t_ns) - 1):
+        assert np.array_equal(bag.image(i, 0), asl.image(i, 0))
+        assert np.array_equal(bag.image(i, 1), asl.image(i, 1))
+    assert np.array_equal(bag.imu.accel_m_s2, asl.imu.accel_m_s2)
+    assert not bag.topics.keys() & {"ground_truth"}  # the ASL folder has none: neither has the bag
+    assert np.array_equal(bag.frames_with_ground_truth(), asl.frames_with_ground_truth())
+
+
+@pytest.mark.slow
+def test_a_run_on_a_real_euroc_bag_matches_the_asl_run(micro_bag, tmp_path):
+    asl, bag, gt = micro_bag
+    outs = {}
+    for kind, source in (("asl", asl), ("bag", bag)):
+        outs[kind] = tmp_path / kind
+        path = _scenario(tmp_path, kind, {"source": str(source), "ground_truth": str(gt)})
+        assert main(["run", path, "--out", str(outs[kind]), "--quiet", "--workers", "1"]) == 0
+    ref, got = _run_files(outs["asl"]), _run_files(outs["bag"])
+    assert ref["summary.json"]["robots"][0]["keyframes"] >= 12
+    assert ref["summary.json"]["robots"][0].pop("sequence") == "euroc_v101_micro"  # folder name
+    assert got["summary.json"]["robots"][0].pop("sequence") == "V1_01"  # from V1_01_easy.bag
+    assert got == ref
