@@ -63,7 +63,10 @@ def _main(args) -> int:
 
     check_rerun_args(args.rerun, args.rerun_images)  # before the run: a bad path is one line
     out = Path(args.out) if args.out else Path("runs") / sc.name
-    result = run_scenario(sc, out, quiet=args.quiet, workers=args.workers)
+    from mrsim.feedback import Feedback  # stage and progress lines when stderr is no terminal
+
+    result = run_scenario(sc, out, quiet=args.quiet, workers=args.workers,
+                          feedback=Feedback(quiet=args.quiet))
     if args.report:
         from mrsim.experiments.report import write_report
 
