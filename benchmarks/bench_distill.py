@@ -2,6 +2,7 @@
 
     python benchmarks/bench_distill.py [--student student64] [--twin student64-nodistill]
         [--data-root ../shared/data] [--repeats 5]
+        [--summary descriptors/ablation/summary.json --arm ARM --twin-arm ARM]
 
 Quality, on every evaluation set we hold (descriptors.evalsuite: HPatches v_churchill and
 Oxford graf, FPR95 in both protocols; real EuRoC V1_01 stereo frames, 650 corners per frame,
@@ -9,32 +10,74 @@ essential-matrix RANSAC inliers):
   - the distilled student beats its no-distillation twin by >= 5 % relative FPR95 on every set
     and has more real-frame inliers;
   - the student has more real-frame inliers than brief256.
+With ``--summary`` the same quality targets are also read off the ablation's per-arm means over
+seeds (one seed of each is what ships; the seeds' spread says how much one comparison can move).
 Cost, one CPU thread: parameters <= 0.75x HardNet-64's; >= 1.5x faster than HyNet-64 on 500
-patches; 650 patches (a keyframe) described in <= 40 ms.
+patches; 650 patches (a keyframe) described in <= 40 ms. Time it on a quiet machine.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+
+SATURATED_FPR95 = 0.5  # both below this (%): a relative difference there is a handful of pairs
 
 
 def _verdict(ok: bool) -> str:
     return "PASS" if ok else "FAIL"
 
 
-def quality_targets(student: dict, twin: dict, brief: dict) -> list[tuple[str, bool, str]]:
-    """(target, passed, figures) rows from three evaluation-suite results."""
+def quality_targets(student: dict, twin: dict, brief: dict | None) -> list[tuple[str, bool, str]]:
+    """(target, passed, figures) rows from evaluation-suite results (flat metric -> value)."""
     rows = []
     for key in sorted(k for k in student if k.endswith("_fpr95")):
         s, t = student[key], twin[key]
         gain = (t - s) / t if t > 0 else 0.0
+        note = " (saturated)" if max(s, t) < SATURATED_FPR95 else ""
         rows.append((f"FPR95 {key[:-6]}: >= 5 % lower than the twin", gain >= 0.05,
-                     f"{s:.2f} vs {t:.2f} % ({100 * gain:+.1f} %)"))
+                     f"{s:.2f} vs {t:.2f} % ({100 * gain:+.1f} %){note}"))
     rows.append(("real-frame inliers: more than the twin", student["euroc_inliers"] > twin["euroc_inliers"],
                  f"{student['euroc_inliers']:.1f} vs {twin['euroc_inliers']:.1f}"))
-    rows.append(("real-frame inliers: more than brief256", student["euroc_inliers"] > brief["euroc_inliers"],
-                 f"{student['euroc_inliers']:.1f} vs {brief['euroc_inliers']:.1f}"))
+    if brief is not None:
+        rows.append(("real-frame inliers: more than brief256", student["euroc_inliers"] > brief["euroc_inliers"],
+                     f"{student['euroc_inliers']:.1f} vs {brief['euroc_inliers']:.1f}"))
     return rows
+
+
+def arm_means(summary_file: str, arm: str) -> dict:
+    """Mean over seeds of every metric of one ablation arm (descriptors/ablation/summary.json)."""
+    arms = json.loads(open(summary_file).read())["arms"]
+    if arm not in arms:
+        raise SystemExit(f"error: --arm {arm!r} is not in {summary_file}; arms: {', '.join(arms)}")
+    return {k: v["mean"] for k, v in arms[arm].items() if isinstance(v, dict)}
+
+
+def keyframe_ms(descriptor, repeats: int, n_corners: int = 650) -> tuple[float, int]:
+    """(best-of-``repeats`` ms, corners) to describe a 752 x 480 frame's corners, patches cut too."""
+    import time
+
+    import numpy as np
+
+    from descriptors import detect_corners
+    from descriptors.patchdata import procedural_texture
+
+    image = procedural_texture(np.random.default_rng(4), 752)[:480]
+    keypoints = detect_corners(image, n_corners).astype(np.float32)
+    descriptor.compute(image, keypoints)
+    best = float("inf")
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        descriptor.compute(image, keypoints)
+        best = min(best, time.perf_counter() - t0)
+    return 1e3 * best, len(keypoints)
+
+
+def _print_rows(title: str, rows) -> None:
+    print()
+    print(title)
+    for target, ok, figures in rows:
+        print(f"  {_verdict(ok)}  {target:<52} {figures}")
 
 
 def main() -> None:
@@ -50,6 +93,9 @@ def main() -> None:
     parser.add_argument("--twin", default="student64-nodistill")
     parser.add_argument("--data-root", default=str(default_data_root()))
     parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--summary", help="the ablation's summary.json: targets on per-arm means too")
+    parser.add_argument("--arm", default="abl-distill-fixed-hardtfeat128")
+    parser.add_argument("--twin-arm", default="abl-basic")
     args = parser.parse_args()
     torch.set_num_threads(1)
     cv2.setNumThreads(1)
@@ -60,6 +106,10 @@ def main() -> None:
     for name, r in results.items():
         print(f"{name:<22}" + "".join(f"{v:>26.3f}" for v in r.values()))
     rows = quality_targets(results[args.student], results[args.twin], results["brief256"])
+    if args.summary:
+        mean_rows = quality_targets(arm_means(args.summary, args.arm), arm_means(args.summary, args.twin_arm),
+                                    results["brief256"])
+        _print_rows(f"targets on the ablation's means over seeds: {args.arm} (twin {args.twin_arm})", mean_rows)
 
     student, hardnet, hynet = (registry.make(n) for n in (args.student, "hardnet64", "hynet64"))
     ratio = student.params / hardnet.params
@@ -69,11 +119,11 @@ def main() -> None:
                  f"{ms_hynet:.1f} / {ms_student:.1f} ms = {ms_hynet / ms_student:.1f}x"))
     ms_650 = time_descriptor(student, repeats=args.repeats, n=650)
     rows.append(("650 patches <= 40 ms (1 thread)", ms_650 <= 40.0, f"{ms_650:.1f} ms"))
-    print()
-    print(f"targets: {args.student} (twin {args.twin})")
-    for target, ok, figures in rows:
-        print(f"  {_verdict(ok)}  {target:<52} {figures}")
+    _print_rows(f"targets: {args.student} (twin {args.twin})", rows)
     print(f"{sum(ok for _, ok, _ in rows)} of {len(rows)} targets met")
+    ms_frame, n = keyframe_ms(student, args.repeats)
+    print(f"(for information: {args.student} describes a 752x480 frame's {n} corners, patch cutting "
+          f"included, in {ms_frame:.1f} ms)")
 
 
 if __name__ == "__main__":

@@ -132,6 +132,24 @@ def summarise(rows: list[dict]) -> dict:
     return out
 
 
+COLUMNS = {  # README column -> metric (FPR95 in %, EuRoC figures mean per stereo pair)
+    "churchill aligned": "churchill_aligned_fpr95", "churchill keypoints": "churchill_keypoints_fpr95",
+    "graf aligned": "graf_aligned_fpr95", "graf keypoints": "graf_keypoints_fpr95",
+    "EuRoC matches": "euroc_matches", "EuRoC E-inliers": "euroc_inliers", "EuRoC correct": "euroc_correct",
+    "precision": "euroc_precision",
+}
+
+
+def markdown_table(arms: dict) -> str:
+    """The per-arm mean +- sample std of every metric as a Markdown table."""
+    lines = ["| arm | seeds | " + " | ".join(COLUMNS) + " |", "|---" * (len(COLUMNS) + 2) + "|"]
+    for arm, stats in arms.items():
+        digits = [3 if key == "euroc_precision" else 2 for key in COLUMNS.values()]
+        cells = [f"{stats[key]['mean']:.{d}f} +- {stats[key]['std']:.{d}f}" for key, d in zip(COLUMNS.values(), digits)]
+        lines.append(f"| {arm} | {len(stats['seeds'])} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
 def main(argv: list[str] | None = None) -> int:
     import torch
 
@@ -158,7 +176,9 @@ def main(argv: list[str] | None = None) -> int:
     suite = Suite(ns.data_root)
     rows = [run_one(seeded(cfg, s), ns.root, suite, world_pairs=world_pairs) for cfg in bases for s in ns.seeds]
     if ns.summary:
-        _write_json(ns.summary, {"runs": rows, "arms": summarise(rows)})
+        arms = summarise(rows)
+        _write_json(ns.summary, {"runs": rows, "arms": arms})
+        print(markdown_table(arms))
     return 0
 
 

@@ -128,6 +128,9 @@ def register_classical(registry: DescriptorRegistry) -> None:
 CNN_MODELS: dict[str, tuple[int, bool, str]] = {
     "student64": (64, True, "distilled student (depthwise separable), 64-bit sign code"),
     "student64-nodistill": (64, True, "the same student trained without distillation, 64 bits"),
+    # the weights shipped as student64 / student64-nodistill before issue 12, byte for byte
+    "student64-v1": (64, True, "student64 as shipped before issue 12 (teacher128, 1,500 steps)"),
+    "student64-nodistill-v1": (64, True, "student64-nodistill as shipped before issue 12"),
     "teacher128": (128, False, "HyNet-like teacher (FRN + TLU), 128-D float32"),
     "hardnet64": (64, True, "HardNet with a 64-D last layer, 64-bit sign code"),
     "sosnet64": (64, True, "SOSNet with a 64-D last layer, 64-bit sign code"),

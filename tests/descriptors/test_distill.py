@@ -181,3 +181,35 @@ def test_new_options_leave_old_fingerprints_alone():
     assert config_fingerprint(load_train_config(CONFIG_DIR / "student64.yaml")) == "94fdc790c145d25d"
     cfg = load_train_config(CONFIG_DIR / "ablation" / "student64-distill-fixed-hardtfeat128.yaml")
     assert cfg.teacher_centre and cfg.loss_weights.bin_soft_sign_eps == 0.0
+
+
+def test_ship_renames_a_run_and_keeps_the_old_weights_byte_for_byte(tmp_path):
+    import json
+
+    from descriptors.cnn import load_cnn_descriptor
+    from descriptors.ship import keep_as, ship
+
+    config = tmp_path / "run.yaml"
+    config.write_text(open("descriptors/configs/student64-nodistill.yaml").read().replace(
+        "name: student64-nodistill", "name: abl-run-s11"))
+    assert _train(config, tmp_path / "w") == 0
+    trained = tmp_path / "w" / "weights" / "abl-run-s11.pt"
+    shipped_dir = tmp_path / "ship"
+    shipped_dir.mkdir()
+    old = shipped_dir / "model.pt"
+    old.write_bytes(b"stands for the old shipped weights")
+    (shipped_dir / "model.md").write_text("# model\n\nold card\n")
+    kept = keep_as("model", "model-v1", "The weights shipped before.", shipped_dir)
+    assert kept.read_bytes() == b"stands for the old shipped weights"
+    assert kept.with_suffix(".md").read_text().startswith("# model-v1\n\nThe weights shipped before.")
+    with pytest.raises(DescriptorError, match="never overwritten"):
+        keep_as("model", "model-v1", "", shipped_dir)
+    result = tmp_path / "result.json"
+    result.write_text(json.dumps({"run": "abl-run-s11", "graf_aligned_fpr95": 12.5, "seed": 11}))
+    out = ship(trained, "model", result=result, note="Chosen by the ablation.", weights_dir=shipped_dir)
+    patches = np.random.default_rng(0).integers(0, 256, (8, 32, 32), dtype=np.uint8)
+    np.testing.assert_array_equal(load_cnn_descriptor(out, binary=True).describe_patches(patches),
+                                  load_cnn_descriptor(trained, binary=True).describe_patches(patches))
+    card = out.with_suffix(".md").read_text()
+    assert card.startswith("# model\n") and "trained as `abl-run-s11`" in card
+    assert "| graf_aligned_fpr95 | 12.500 |" in card and "Chosen by the ablation." in card
