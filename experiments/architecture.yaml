@@ -5,7 +5,7 @@
 # lowest robot of each connected component optimises. Range 3 m: the team is apart most of the
 # run; 6 m: it meets and splits a few times; 12 m: nearly always one component.
 #   {centralised, decentralised} x range/capacity x {brief256, student64} x 3 seeds
-#   = (2 + 6 + 1) points x 2 descriptors x 3 seeds = 54 runs
+#   = (4 + 6 + 1) points x 2 descriptors x 3 seeds = 66 runs
 #   mrsim sweep experiments/architecture.yaml --out /tmp/architecture
 name: architecture
 description: centralised vs decentralised (mesh range x capacity) x descriptor x seed, mh123
@@ -16,6 +16,10 @@ axes:
 runs:
   - {label: central-256k, architecture: centralised, uplink: "256kbps,2ms", downlink: "256kbps,2ms"}
   - {label: central-2M, architecture: centralised, uplink: "2Mbps,2ms", downlink: "2Mbps,2ms"}
+  # the decentralised robots verify by request/answer (as the two-stage exchange): centralised
+  # two-stage separates what the architecture costs from what the exchange costs
+  - {label: central-2stage-256k, architecture: centralised, strategy: two-stage, uplink: "256kbps,2ms", downlink: "256kbps,2ms"}
+  - {label: central-2stage-2M, architecture: centralised, strategy: two-stage, uplink: "2Mbps,2ms", downlink: "2Mbps,2ms"}
   - {label: mesh-3m-256k, architecture: decentralised, mesh.link: "256kbps,2ms,reliable", mesh.range_m: 3}
   - {label: mesh-6m-256k, architecture: decentralised, mesh.link: "256kbps,2ms,reliable", mesh.range_m: 6}
   - {label: mesh-12m-256k, architecture: decentralised, mesh.link: "256kbps,2ms,reliable", mesh.range_m: 12}

@@ -1,5 +1,5 @@
 # The cut of experiments/architecture.yaml run on the shared 2-core machine (issue 18's first
-# session): every point and both descriptors at full length, seed 1 only (9 x 2 = 18 runs; the
+# session): every point and both descriptors at full length, seed 1 only (11 x 2 = 22 runs; the
 # full study, 3 seeds, is re-made later on the fast code).
 #   mrsim sweep experiments/architecture_reduced.yaml --out experiments/results/architecture_reduced
 name: architecture_reduced
@@ -11,6 +11,10 @@ axes:
 runs:
   - {label: central-256k, architecture: centralised, uplink: "256kbps,2ms", downlink: "256kbps,2ms"}
   - {label: central-2M, architecture: centralised, uplink: "2Mbps,2ms", downlink: "2Mbps,2ms"}
+  # the decentralised robots verify by request/answer (as the two-stage exchange): centralised
+  # two-stage separates what the architecture costs from what the exchange costs
+  - {label: central-2stage-256k, architecture: centralised, strategy: two-stage, uplink: "256kbps,2ms", downlink: "256kbps,2ms"}
+  - {label: central-2stage-2M, architecture: centralised, strategy: two-stage, uplink: "2Mbps,2ms", downlink: "2Mbps,2ms"}
   - {label: mesh-3m-256k, architecture: decentralised, mesh.link: "256kbps,2ms,reliable", mesh.range_m: 3}
   - {label: mesh-6m-256k, architecture: decentralised, mesh.link: "256kbps,2ms,reliable", mesh.range_m: 6}
   - {label: mesh-12m-256k, architecture: decentralised, mesh.link: "256kbps,2ms,reliable", mesh.range_m: 12}
