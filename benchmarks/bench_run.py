@@ -4,7 +4,8 @@
                                    [--cold] [--runs 2]
 
 Each run is a fresh subprocess (so peak RSS is that run's own); --cold points MRSIM_CACHE at an
-empty temporary folder for the first run, the following runs are warm.
+empty temporary folder for the first run, the following runs are warm, and prints what the cold
+run left in that cache (bytes per namespace: features, synth-frames, synth-world, ...).
 """
 
 from __future__ import annotations
@@ -21,17 +22,20 @@ import time
 
 def one_run(scenario: str, link: str, out: str, env: dict,
             descriptor: str | None = None) -> tuple[float, float, dict]:
-    t0 = time.perf_counter()
+    """One `mrsim run` subprocess: (wall s, its own peak RSS MB, summary.json)."""
     cmd = [sys.executable, "-m", "mrsim", "run", scenario, "--link", link, "--out", out, "--quiet"]
     if descriptor:
         cmd += ["--descriptor", descriptor]
-    before = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
-    subprocess.run(cmd, check=True, env=env)
+    t0 = time.perf_counter()
+    proc = subprocess.Popen(cmd, env=env)
+    _, status, usage = os.wait4(proc.pid, 0)  # this run's rusage (its waited-for workers too)
     wall = time.perf_counter() - t0
-    peak_kb = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
+    proc.returncode = os.waitstatus_to_exitcode(status)
+    if proc.returncode:
+        raise subprocess.CalledProcessError(proc.returncode, cmd)
     with open(os.path.join(out, "summary.json")) as f:
         summary = json.load(f)
-    return wall, max(peak_kb, before) / 1024, summary
+    return wall, usage.ru_maxrss / 1024, summary
 
 
 def main() -> None:
@@ -51,8 +55,10 @@ def main() -> None:
         wall, peak_mb, s = one_run(a.scenario, a.link, os.path.join(tmp, f"run{i}"), env, a.descriptor)
         cpu = resource.getrusage(resource.RUSAGE_CHILDREN)
         print(f"{kind:4s} run {i}: CPU of all runs so far {cpu.ru_utime + cpu.ru_stime:6.1f} s, wall {wall:6.1f} s (in-run wall_s {s['wall_s']:.1f} s), "
-              f"peak RSS of the largest child so far {peak_mb:7.0f} MB, joint ATE "
+              f"peak RSS {peak_mb:7.0f} MB, loops {s['loops_accepted']}, joint ATE "
               f"{s['ate_rmse_m_joint']:.3f} m (odometry {s['ate_rmse_m_joint_odom']:.3f} m)")
+        if kind == "cold":
+            print(f"cache after the cold run: {cache_footprint(env['MRSIM_CACHE'])}")
 
 
 if __name__ == "__main__":

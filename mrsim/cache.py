@@ -9,8 +9,9 @@ run reads ~3,000 of them)::
 The JSON header holds the entry's key (checked on read) and each array's name, dtype, shape and
 byte offset. Entries are written to a temporary file and moved into place with ``os.replace``,
 so a crash or Ctrl-C never leaves a partial entry; a truncated, corrupt or mismatching entry
-reads as missing (and is rebuilt by the caller). Entries of the older ``.npz`` layout are read
-once and rewritten in this one.
+reads as missing (and is rebuilt by the caller), and is reported in one line on stderr. Entries
+of the older ``.npz`` layout are read once and rewritten in this one. A cache folder that cannot
+be written is a :class:`CacheError` (one line: which folder, why, and what to do).
 """
 
 from __future__ import annotations
@@ -26,13 +27,55 @@ from pathlib import Path
 import numpy as np
 
 from mrsim.atomic import atomic_write
+from mrsim.errors import MrsimError
 
 MAGIC = b"MRSIMARR"
 _U32 = struct.Struct("<I")
 
 
+class CacheError(MrsimError):
+    """The cache folder cannot be written."""
+
+
 def cache_root() -> Path:
     return Path(os.environ.get("MRSIM_CACHE") or Path.home() / ".cache" / "mrsim")
+
+
+def not_writable(folder: Path, exc: OSError) -> CacheError:
+    """The one-line error for a cache folder that cannot be written."""
+    why = exc.strerror or type(exc).__name__
+    return CacheError(
+        f"MRSIM_CACHE: cannot write the cache folder {folder} ({why}); set MRSIM_CACHE to a "
+        f"writable folder (default ~/.cache/mrsim)")
+
+
+def check_writable(root: Path | None = None) -> None:
+    """Raise :class:`CacheError` now, rather than after the first computed entry, when the
+    cache folder cannot be created or written."""
+    import tempfile
+
+    root = root or cache_root()
+    try:
+        root.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryFile(dir=root):
+            pass
+    except OSError as exc:
+        raise not_writable(root, exc) from None
+
+
+def atomic_put(path: Path, data: bytes, suffix: str, root: Path) -> None:
+    """Write an entry atomically; a folder that cannot be written is a :class:`CacheError`."""
+    try:
+        atomic_write(path, lambda f: f.write(data), suffix=suffix)
+    except OSError as exc:
+        raise not_writable(root, exc) from None
+
+
+def report_corrupt(path: Path, why: str) -> None:
+    """One line on stderr for an entry that failed verification (it is computed again)."""
+    import sys
+
+    print(f"mrsim: cache entry {path} is corrupt ({why}); computing it again", file=sys.stderr)
 
 
 def key_digest(key: dict) -> str:
@@ -69,29 +112,34 @@ def pack_arrays(key: dict, arrays: dict[str, np.ndarray]) -> bytes:
 def unpack_arrays(blob: bytes, key: dict) -> dict[str, np.ndarray] | None:
     """The arrays of an entry written by :func:`pack_arrays` for ``key``; None when the bytes
     are truncated, corrupt or belong to another key."""
+    return _unpack(blob, key)[0]
+
+
+def _unpack(blob: bytes, key: dict) -> tuple[dict[str, np.ndarray] | None, str]:
+    """:func:`unpack_arrays`, and why an entry was refused ("" when it was not)."""
     n_head = len(MAGIC) + _U32.size
     if len(blob) < n_head + _U32.size or not blob.startswith(MAGIC):
-        return None
+        return None, "truncated or not a cache entry"
     body = memoryview(blob)[:-_U32.size]
     if zlib.crc32(body) != _U32.unpack_from(blob, len(blob) - _U32.size)[0]:
-        return None
+        return None, "checksum mismatch"
     (h_len,) = _U32.unpack_from(blob, len(MAGIC))
     try:
         header = json.loads(bytes(body[n_head:n_head + h_len]))
     except ValueError:
-        return None
+        return None, "unreadable header"
     if header.get("key") != _key_text(key):
-        return None
+        return None, "holds another key"
     data = body[n_head + h_len:]
     out = {}
     for name, dtype, shape, offset in header["arrays"]:
         dt = np.dtype(dtype)
         count = int(np.prod(shape, dtype=np.int64))
         if offset + count * dt.itemsize > len(data):
-            return None
+            return None, "array data shorter than its header says"
         # a private, writable copy: callers may modify what they get
         out[name] = np.frombuffer(data, dtype=dt, count=count, offset=offset).reshape(tuple(shape)).copy()
-    return out
+    return out, ""
 
 
 class ArrayCache:
@@ -114,11 +162,14 @@ class ArrayCache:
             return self._migrate(key, p.with_suffix(".npz"))
         except OSError:
             return None
-        return unpack_arrays(blob, key)
+        arrays, why = _unpack(blob, key)
+        if arrays is None:
+            report_corrupt(p, why)
+        return arrays
 
     def put(self, key: dict, arrays: dict[str, np.ndarray]) -> None:
         blob = pack_arrays(key, arrays)
-        atomic_write(self.path(key), lambda f: f.write(blob), suffix=self.SUFFIX)
+        atomic_put(self.path(key), blob, self.SUFFIX, self.dir)
 
     def _migrate(self, key: dict, legacy: Path) -> dict[str, np.ndarray] | None:
         """An entry of the older ``.npz`` layout, rewritten in the current one (else None)."""

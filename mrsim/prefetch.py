@@ -18,6 +18,7 @@ import sys
 import numpy as np
 
 MIN_POOL_KEYFRAMES = 40  # fewer cold keyframes are extracted in this process (a pool costs more)
+CHUNK_KEYFRAMES = 16  # keyframes per pool task
 
 
 def die_with_parent(sig: int | None = None) -> None:
@@ -73,13 +74,42 @@ def _pending(prepared) -> list[tuple[object, list[int]]]:
     return out
 
 
-def _worker(args) -> int:
-    robot, base_dir, data_seed, appearance, descriptor, feature_spec, indices = args
-    from mrsim.data.sources import open_robot_source
-    from mrsim.robot.features import FeatureStore
+def _init_worker() -> None:
+    """Pool-worker initializer: end with the parent, and one OpenCV thread per worker (the
+    pool is the parallelism; OpenCV's own threads would only contend with the other workers
+    for the same cores: ~20 % more CPU per frame, for the same pixels)."""
+    die_with_parent()
+    import cv2
 
-    sequence = open_robot_source(robot, base_dir=base_dir, seed=data_seed, appearance=appearance)
-    store = FeatureStore(sequence, descriptor, feature_spec)
+    cv2.setNumThreads(1)
+
+
+_WORKER_STORES: dict = {}  # in a pool worker: one feature store per sequence, kept across tasks
+
+
+def _worker_store(robot, base_dir, data_seed, appearance, descriptor, feature_spec):
+    """This worker's store of the robot's sequence: opened (and the descriptor built) once per
+    worker rather than once per task; one descriptor object serves all of the worker's stores."""
+    import pickle
+
+    key = pickle.dumps((robot, base_dir, data_seed, appearance, descriptor, feature_spec))
+    store = _WORKER_STORES.get(key)
+    if store is None:
+        from mrsim.data.sources import open_robot_source
+        from mrsim.robot.features import FeatureStore
+
+        shared = next((s.descriptor for s in _WORKER_STORES.values()
+                       if s.descriptor_name == descriptor and s.descriptor is not None), None)
+        sequence = open_robot_source(robot, base_dir=base_dir, seed=data_seed,
+                                     appearance=appearance)
+        store = _WORKER_STORES[key] = FeatureStore(sequence, descriptor, feature_spec,
+                                                   descriptor=shared)
+    return store
+
+
+def _worker(args) -> int:
+    *opening, indices = args
+    store = _worker_store(*opening)
     for i in indices:
         store.get(i)
     return len(indices)
@@ -123,6 +153,9 @@ def prefetch_features(prepared, sc, *, workers: int | None = None, quiet: bool =
     total = sum(len(t) for _, t in jobs)
     if total == 0:
         return 0
+    from mrsim.cache import check_writable
+
+    check_writable()  # one line now, not a traceback after the first keyframe
     bar = _progress(total, quiet)
     if on_progress is not None:
         bar = _Both(bar, on_progress, total)
@@ -141,14 +174,14 @@ def prefetch_features(prepared, sc, *, workers: int | None = None, quiet: bool =
         from concurrent.futures import ProcessPoolExecutor, as_completed
 
         tasks = []
-        for p, todo in jobs:
-            chunks = np.array_split(np.array(todo), max(1, min(len(todo) // 20, workers * 8)))
+        for p, todo in jobs:  # small chunks (a worker opens each sequence once): even finish
+            chunks = np.array_split(np.array(todo), -(-len(todo) // CHUNK_KEYFRAMES))
             for c in chunks:
                 tasks.append((p.spec, sc.base_dir, sc.data_seed,
                               sc.world.appearance, sc.descriptor, sc.features,
                               [int(x) for x in c]))
         with ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn"),
-                                 initializer=die_with_parent) as pool:
+                                 initializer=_init_worker) as pool:
             for fut in as_completed([pool.submit(_worker, t) for t in tasks]):
                 n = fut.result()
                 if bar:

@@ -160,15 +160,21 @@ def extract_features(sequence: Sequence, camera: FeatureCamera, index: int, desc
 class FeatureStore:
     """Features of one (sequence, descriptor, settings), extracted once and cached on disk."""
 
-    def __init__(self, sequence: Sequence, descriptor_name: str, spec: FeatureSpec):
+    def __init__(self, sequence: Sequence, descriptor_name: str, spec: FeatureSpec,
+                 descriptor=None):
         self.sequence = sequence
         self.descriptor_name = descriptor_name
         self.spec = spec
         self._camera: FeatureCamera | None = None
-        self._descriptor = None
+        self._descriptor = descriptor  # given (shared by stores), else made on first use
         self._cache = ArrayCache("features")
         self._tokens: list[str] | None = None
         self._weights = weights_token(descriptor_name)
+
+    @property
+    def descriptor(self):
+        """The descriptor object (``descriptor_name``'s), or None before the first extraction."""
+        return self._descriptor
 
     @property
     def camera(self) -> FeatureCamera:

@@ -73,3 +73,46 @@ def test_legacy_npz_entry_is_migrated(tmp_path):
     np.testing.assert_array_equal(c.get(key)["v"], np.arange(4))
     assert not legacy.exists() and c.path(key).exists()
     np.testing.assert_array_equal(c.get(key)["v"], np.arange(4))
+
+
+def test_a_cache_folder_that_cannot_be_written_is_one_line(tmp_path, monkeypatch):
+    from mrsim.cache import CacheError, check_writable
+    from mrsim.errors import MrsimError
+
+    blocker = tmp_path / "a-file"
+    blocker.write_text("not a folder")
+    monkeypatch.setenv("MRSIM_CACHE", str(blocker / "cache"))  # root may write anywhere else
+    with pytest.raises(CacheError) as err:
+        check_writable()
+    text = str(err.value)
+    assert isinstance(err.value, MrsimError) and "\n" not in text
+    assert str(blocker / "cache") in text and "MRSIM_CACHE" in text and "writable" in text
+    with pytest.raises(CacheError, match="cannot write the cache folder"):
+        ArrayCache("features").put({"k": 1}, {"v": np.zeros(3)})
+    assert ArrayCache("features").get({"k": 1}) is None  # reading an absent cache: a miss
+
+
+def test_a_corrupt_entry_is_reported_in_one_line_and_recomputed(tmp_path, capsys):
+    c = ArrayCache("x", root=tmp_path)
+    c.put({"k": 1}, {"v": np.arange(6)})
+    p = c.path({"k": 1})
+    raw = bytearray(p.read_bytes())
+    raw[-9] ^= 0x10
+    p.write_bytes(bytes(raw))
+    assert c.get({"k": 1}) is None
+    lines = capsys.readouterr().err.splitlines()
+    assert len(lines) == 1 and str(p) in lines[0] and "corrupt (checksum mismatch)" in lines[0]
+    c.put({"k": 1}, {"v": np.arange(6)})
+    np.testing.assert_array_equal(c.get({"k": 1})["v"], np.arange(6))
+    assert capsys.readouterr().err == ""
+
+
+def test_a_half_written_temporary_file_is_never_read(tmp_path):
+    """What a crash mid-write leaves (a temp file beside the entry) is not an entry."""
+    c = ArrayCache("x", root=tmp_path)
+    key = {"k": 2}
+    blob = __import__("mrsim.cache", fromlist=["pack_arrays"]).pack_arrays(key, {"v": np.ones(4)})
+    p = c.path(key)
+    p.parent.mkdir(parents=True)
+    (p.parent / f".{p.name}.abcd.arr").write_bytes(blob[: len(blob) // 2])
+    assert c.get(key) is None and not p.exists()

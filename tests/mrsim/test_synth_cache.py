@@ -32,7 +32,7 @@ def test_round_trip_and_miss(tmp_path):
 
 
 @pytest.mark.parametrize("damage", ["flip", "truncate", "magic"])
-def test_a_damaged_entry_is_a_miss_and_is_removed(tmp_path, damage):
+def test_a_damaged_entry_is_a_miss_and_is_removed(tmp_path, damage, capsys):
     cache = FrameCache(tmp_path, budget_bytes=10**8)
     cache.put({"frame": 1}, _frame(1))
     (path,) = _entries(tmp_path)
@@ -46,6 +46,20 @@ def test_a_damaged_entry_is_a_miss_and_is_removed(tmp_path, damage):
     path.write_bytes(bytes(blob))
     assert cache.get({"frame": 1}, SHAPE) is None
     assert not path.exists()
+    (line,) = capsys.readouterr().err.splitlines()  # reported in one line
+    assert str(path) in line and "is corrupt" in line
+
+
+def test_a_folder_that_cannot_be_written_is_one_line(tmp_path):
+    from mrsim.cache import CacheError
+
+    blocker = tmp_path / "a-file"
+    blocker.write_text("")
+    cache = FrameCache(blocker, budget_bytes=10**8)
+    with pytest.raises(CacheError, match="cannot write the cache folder") as err:
+        cache.put({"frame": 1}, _frame(1))
+    assert "\n" not in str(err.value) and str(blocker) in str(err.value)
+    assert cache.get({"frame": 1}, SHAPE) is None
 
 
 def test_an_interrupted_write_leaves_no_entry(tmp_path, monkeypatch):

@@ -5,6 +5,8 @@ are tested in ``test_synth_appearance.py``."""
 
 from __future__ import annotations
 
+import gc
+
 import numpy as np
 import pytest
 
@@ -149,8 +151,11 @@ def test_frames_come_back_from_the_cache_without_rendering(tmp_path, monkeypatch
     from mrsim.data.synth import render
 
     monkeypatch.setenv("MRSIM_CACHE", str(tmp_path))
-    first = make_sequence("MH_05", seed=1, duration_s=2).image(30)
-    assert list((tmp_path / "synth-frames").rglob("*.frame"))
+    seq = make_sequence("MH_05", seed=1, duration_s=2)
+    first = seq.image(30)
+    del seq  # a frame asked for on its own is written when it leaves memory
+    gc.collect()
+    assert len(list((tmp_path / "synth-frames").rglob("*.frame"))) == 1
 
     def refuse(self, T):
         raise AssertionError("rendered although cached")
@@ -320,3 +325,26 @@ def test_depth_back_projects_onto_the_hall_surfaces(mh01):
         assert np.mean(off_surface_m < 1e-4) > 0.97  # on a face, up to float32 rounding
         pixel_m = depth[v, u] / mh01.cam0.fu  # a face's edge pixels may overhang by a pixel
         assert np.all(off_surface_m < 1.5 * pixel_m + 1e-4)
+
+
+def test_frames_read_with_their_depth_are_not_written(tmp_path, monkeypatch):
+    """The feature path (image, then depth) renders again for the depth next time anyway, so
+    its frames are never persisted; frames read alone are, once they leave the memory."""
+    monkeypatch.setenv("MRSIM_CACHE", str(tmp_path))
+    seq = make_sequence("MH_05", seed=1, duration_s=2)
+    for i in range(8):  # more than the frames kept in memory
+        seq.image(i)
+        seq.depth(i)
+    seq.image(20)
+    seq.image(21, 1)
+    frames = tmp_path / "synth-frames"
+    assert not frames.exists()
+    for i in range(22, 30):  # pushes 20 and 21 out of the memory
+        seq.image(i)
+        seq.depth(i)
+    assert len(list(frames.rglob("*.frame"))) == 2
+    del seq
+    gc.collect()
+    assert len(list(frames.rglob("*.frame"))) == 2
+    again = make_sequence("MH_05", seed=1, duration_s=2)
+    assert again._cache().get(again._frame_key(21, 1), (480, 752)) is not None

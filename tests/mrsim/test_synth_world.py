@@ -225,3 +225,44 @@ def test_the_hall_renders_fully_covered_and_deterministic(world):
     assert np.array_equal(a, b) and np.array_equal(inv_a, inv_b)
     assert (inv_a > 0).all(), "a closed hall leaves no pixel empty"
     assert a.std() > 20
+
+
+def test_face_ids_name_the_face_that_shows_at_each_sample():
+    near = np.full((50, 50), 200, np.uint8)
+    far = np.full((50, 50), 50, np.uint8)
+    faces = FaceSet(
+        ("wall", "wall"),
+        np.array([[-1, -1, 3.0], [-10, -10, 8.0]]),
+        np.array([[2, 0, 0], [20, 0, 0]], float),
+        np.array([[0, 2, 0], [0, 20, 0]], float),
+        np.array([[0, 0, -1], [0, 0, -1]], float),
+    )
+    w = World(0, (), faces, [near, far])
+    u = np.array([367, 10, 700, 367])
+    v = np.array([240, 10, 470, 250])
+    image, inv_depth, ids = Renderer(w, CAMERA).render(_look_along_z(), face_ids=(u, v))
+    assert ids.tolist() == [0, 1, 1, 0] and ids.dtype == np.int32
+    plain, plain_depth = Renderer(w, CAMERA).render(_look_along_z())
+    assert np.array_equal(plain, image) and np.array_equal(plain_depth, inv_depth)
+
+
+def test_face_ids_in_the_hall_agree_with_the_depth_buffer(world):
+    """At every sample the named face's plane gives the drawn inverse depth (-1 where
+    nothing was drawn), seen from inside the hall in several directions."""
+    r = Renderer(world, CAMERA)
+    v, u = (a.ravel() for a in np.mgrid[2:480:9, 3:752:11])
+    for yaw in (0.0, 1.3, 2.9):
+        c, s = np.cos(yaw), np.sin(yaw)
+        T = np.eye(4)
+        T[:3, :3] = np.array([[s, 0, c], [-c, 0, s], [0, -1, 0]])  # z forward, horizontal
+        T[:3, 3] = (4.6, 1.0, 0.5)
+        _, inv_depth, ids = r.render(T, face_ids=(u, v))
+        iz = inv_depth[v, u].astype(np.float64)
+        assert ((ids >= 0) == (iz > 0)).all() and (ids >= 0).mean() > 0.99
+        seen = ids >= 0
+        R, C = T[:3, :3], T[:3, 3]
+        f = ids[seen]
+        n_c = world.faces.normal_xyz[f] @ R
+        d_c = np.einsum("fi,fi->f", n_c, (world.faces.origin_xyz[f] - C) @ R)
+        rays = np.stack([u[seen], v[seen], np.ones(seen.sum())], 1) @ np.linalg.inv(CAMERA.K).T
+        np.testing.assert_allclose(np.einsum("fi,fi->f", rays, n_c) / d_c, iz[seen], rtol=1e-4)

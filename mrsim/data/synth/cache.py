@@ -3,9 +3,14 @@
 An entry is the frame's PNG (zlib Huffman-only with the "up" filter: about 240 kB, encoded in
 ~4 ms and decoded in ~3 ms of CPU, where rendering takes ~9 ms) behind a small header
 holding a BLAKE2 digest of the PNG bytes; a read that fails the digest or does not decode to the
-expected size is a miss (the entry is removed and the frame re-rendered). Entries are written to
-a temporary file and moved into place with ``os.replace``, so an interrupted write (Ctrl-C)
-leaves no entry at all rather than a corrupt one.
+expected size is a miss (the entry is removed, reported in one line on stderr, and the frame
+re-rendered). Entries are written to a temporary file and moved into place with ``os.replace``,
+so an interrupted write (Ctrl-C) leaves no entry at all rather than a corrupt one; a folder that
+cannot be written is a one-line :class:`mrsim.cache.CacheError`.
+
+A sequence only keeps the frames that something reads back: one asked for with its depth (the
+feature path) is not written, since its reader renders again for the depth anyway (see
+:meth:`mrsim.data.synth.sequence.SyntheticSequence.image`).
 
 Cost is bounded: the folder is kept under a byte budget (``$MRSIM_FRAME_CACHE_MB``, default
 2048; 0 turns the frame cache off) by deleting the least recently used entries. Depth is not
@@ -21,8 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-from mrsim.atomic import atomic_write
-from mrsim.cache import cache_root, key_digest
+from mrsim.cache import atomic_put, cache_root, key_digest, report_corrupt
 
 NAMESPACE = "synth-frames"
 _MAGIC = b"MRSIMFR1"
@@ -79,12 +83,10 @@ class FrameCache:
         head = len(_MAGIC) + _DIGEST_BYTES
         png = blob[head:]
         if blob[: len(_MAGIC)] != _MAGIC or blob[len(_MAGIC) : head] != _digest(png):
-            self._discard(p)
-            return None
+            return self._corrupt(p, "digest mismatch")
         image = cv2.imdecode(np.frombuffer(png, np.uint8), cv2.IMREAD_UNCHANGED)
         if image is None or image.dtype != np.uint8 or image.shape != tuple(shape_hw):
-            self._discard(p)
-            return None
+            return self._corrupt(p, "not a frame of the expected size")
         try:
             os.utime(p)  # recently used: evicted last
         except OSError:
@@ -104,9 +106,12 @@ class FrameCache:
         if not ok:
             raise RuntimeError("PNG encoding of a rendered frame failed")
         png = buf.tobytes()
-        atomic_write(self.path(key), lambda f: f.write(_MAGIC + _digest(png) + png),
-                     suffix=".frame")
+        atomic_put(self.path(key), _MAGIC + _digest(png) + png, ".frame", self.dir)
         self._account(len(png) + len(_MAGIC) + _DIGEST_BYTES)
+
+    def _corrupt(self, p: Path, why: str) -> None:
+        report_corrupt(p, why)
+        self._discard(p)
 
     def _discard(self, p: Path) -> None:
         try:

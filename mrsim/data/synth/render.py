@@ -58,6 +58,7 @@ class Renderer:
         self._u, self._v = faces.u_xyz, faces.v_xyz
         self._u_grid = np.tile(np.arange(self.width, dtype=np.float32), (self.height, 1))
         self._v_grid = np.tile(np.arange(self.height, dtype=np.float32)[:, None], (1, self.width))
+        self._zeros_u16 = np.zeros((self.height, self.width), np.uint16)
         fu, fv, cu, cv = camera.fu, camera.fv, camera.cu, camera.cv
         w, h, m = self.width, self.height, _MARGIN_PX
         # frustum planes a.x + b.y + c.z >= 0 in camera coordinates (left, right, top, bottom)
@@ -77,24 +78,22 @@ class Renderer:
         R_wc, C = T[:3, :3], T[:3, 3]
         image = np.zeros((self.height, self.width), np.uint8)
         inv_depth = np.zeros((self.height, self.width), np.float32)
-        ids = None
-        if face_ids is not None:
-            su, sv = (np.asarray(a, np.int32).ravel() for a in face_ids)
-            order = np.argsort(sv, kind="stable")  # by row: a face's rows are one slice
-            ids = (su[order], sv[order], np.full(su.shape, -1, np.int32))
         faces, polygons = self._visible_faces(R_wc, C)
+        # which face wrote each pixel last: its drawing rank + 1 (0: none), for face_ids
+        drawn = None if face_ids is None else np.zeros((self.height, self.width), np.uint16)
         if faces.size:
             maps, levels, planes = self._face_maps(faces, polygons, R_wc, C)
             for k, f in enumerate(faces):
                 tex = self.world.mips[f][levels[k]]
                 px, box = polygons[k]
                 self._draw_face(tex, px, box, maps[k], planes[k], image, inv_depth, cv2,
-                                ids, int(f))
-        if ids is None:
+                                drawn, k + 1)
+        if face_ids is None:
             return image, inv_depth
-        out = np.empty_like(ids[2])
-        out[order] = ids[2]
-        return image, inv_depth, out
+        su, sv = (np.asarray(a, np.intp).ravel() for a in face_ids)
+        rank = drawn[sv, su].astype(np.intp)
+        ids = np.concatenate([[-1], faces]).astype(np.int32)[rank]
+        return image, inv_depth, ids
 
     # -- culling, clipping and per-face set-up -------------------------------------------------
 
@@ -158,38 +157,35 @@ class Renderer:
     # -- rasterisation -------------------------------------------------------------------------
 
     def _draw_face(self, tex, poly_px, box, M_tex_from_px, plane, image, inv_depth, cv2,
-                   ids=None, face: int = -1) -> None:
+                   drawn=None, rank: int = 0) -> None:
         x0, y0, x1, y1 = box
-        a, b, c = float(plane[0]), float(plane[1]), float(plane[2])
+        a, b, c = plane.tolist()
         zb = inv_depth[y0:y1, x0:x1]
-        nearest_iz = float(np.max(poly_px @ [a, b] + c))
+        # the plane's largest 1/z over the polygon (at a vertex); max(x) + c == max(x + c)
+        nearest_iz = float((poly_px @ plane[:2]).max()) + c
         zb_min, zb_max = cv2.minMaxLoc(zb)[:2]
         if zb_min >= nearest_iz:  # everything there is already nearer: hidden
             return
         iz = cv2.addWeighted(self._u_grid[y0:y1, x0:x1], a, self._v_grid[y0:y1, x0:x1], b, c)
         mask = np.zeros((y1 - y0, x1 - x0), np.uint8)
-        pts = np.round((poly_px - [x0, y0]) * 16).astype(np.int32)
+        pts = np.round((poly_px - (x0, y0)) * 16).astype(np.int32)
         cv2.fillConvexPoly(mask, pts, 255, cv2.LINE_8, 4)
         if zb_max > 0:  # something is drawn there already: keep only where this face is nearer
             cv2.bitwise_and(mask, cv2.compare(iz, zb, cv2.CMP_GT), dst=mask)
         bx, by, bw, bh = cv2.boundingRect(mask)
         if bw == 0:
             return
-        M = M_tex_from_px.copy()  # the same map, from pixels of the (bx, by) sub-rectangle
-        M[:, 2] += M_tex_from_px[:, 0] * (x0 + bx) + M_tex_from_px[:, 1] * (y0 + by)
+        X, Y = x0 + bx, y0 + by
+        # the same map, from pixels of the (X, Y) sub-rectangle: column 2 += col 0 X + col 1 Y
+        M = np.array([[m0, m1, m2 + (m0 * X + m1 * Y)]
+                      for m0, m1, m2 in M_tex_from_px.tolist()])
         warped = cv2.warpPerspective(
             tex, M, (bw, bh), flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
             borderMode=cv2.BORDER_REPLICATE,
         )
         sub = mask[by : by + bh, bx : bx + bw]
-        cv2.copyTo(warped, sub, image[y0 + by : y0 + by + bh, x0 + bx : x0 + bx + bw])
+        cv2.copyTo(warped, sub, image[Y : Y + bh, X : X + bw])
         cv2.copyTo(iz[by : by + bh, bx : bx + bw], sub, zb[by : by + bh, bx : bx + bw])
-        if ids is not None:  # the sample pixels (sorted by row) this face now covers
-            su, sv, out = ids
-            X, Y = x0 + bx, y0 + by
-            lo, hi = np.searchsorted(sv, (Y, Y + bh))
-            u = su[lo:hi]
-            inside = np.flatnonzero((u >= X) & (u < X + bw))
-            if inside.size:
-                hit = sub[sv[lo:hi][inside] - Y, u[inside] - X] > 0
-                out[lo + inside[hit]] = face
+        if drawn is not None:  # this face's rank where it now shows
+            cv2.add(self._zeros_u16[:bh, :bw], rank, dst=drawn[Y : Y + bh, X : X + bw],
+                    mask=sub)

@@ -3,14 +3,17 @@
 ``make_sequence("MH_01", seed=0)`` gives a :class:`SyntheticSequence`: EuRoC's stereo geometry
 (752x480 at 20 Hz, cam0/cam1 intrinsics of cam0, EuRoC's real ``T_BS`` extrinsics, declared
 distortion-free), ground truth ``T_world_body`` at 200 Hz with velocities and IMU biases, and a
-200 Hz IMU. Images and depth are rendered when first asked for; grey frames are kept in the
-frame cache (see :mod:`mrsim.data.synth.cache`) and the last few frames in memory, so asking for
-``image(i)`` and then ``depth(i)`` renders once.
+200 Hz IMU. Images and depth are rendered when first asked for and the last few frames kept in
+memory, so asking for ``image(i)`` and then ``depth(i)`` renders once. Grey frames asked for on
+their own are also kept in the frame cache (see :mod:`mrsim.data.synth.cache`); a frame whose
+depth is asked for too (the feature path) is not, since depth is not cached and its reader has to
+render again anyway: a cold run writes no frames.
 """
 
 from __future__ import annotations
 
 import hashlib
+import weakref
 from collections import OrderedDict
 
 import numpy as np
@@ -79,6 +82,8 @@ class SyntheticSequence(Sequence):
         self._photometric: Photometric | None = None
         self._renderers: dict = {}
         self._memo: OrderedDict = OrderedDict()
+        self._poses: dict = {}  # (index, cam) -> T_world_cam
+        self._unsaved: dict = {}  # (index, cam) -> frame-cache key of a frame not yet written
         self._frame_cache = None
 
     @property
@@ -103,26 +108,39 @@ class SyntheticSequence(Sequence):
         return self.cam0 if cam == 0 else self.cam1
 
     def T_world_cam(self, index: int, cam: int = 0) -> np.ndarray:
-        return self.ground_truth.pose_at(self._t_ns(index)) @ self.camera(cam).T_B_C
+        key = (int(index), cam)
+        T = self._poses.get(key)
+        if T is None:
+            T = self._poses[key] = self.ground_truth.pose_at(self._t_ns(index)) @ self.camera(
+                cam).T_B_C
+        return T.copy()
 
     def image(self, index: int, cam: int = 0) -> np.ndarray:
+        """The raw grey frame: from memory, the frame cache, or rendered. A rendered frame is
+        written to the frame cache when it leaves memory (or when the sequence goes), unless
+        its depth was asked for meanwhile."""
         key = (int(index), cam)
         if key in self._memo:
             self._memo.move_to_end(key)
             return self._memo[key][0]
         cache = self._cache()
-        cache_key = self._frame_key(index, cam)
-        grey = cache.get(cache_key, (self.camera(cam).height_px, self.camera(cam).width_px))
+        shape = (self.camera(cam).height_px, self.camera(cam).width_px)
+        cache_key = self._frame_key(index, cam) if cache.enabled else None
+        grey = None if cache_key is None else cache.get(cache_key, shape)
         if grey is not None:
             self._remember(key, grey, None)
             return grey
         grey, _ = self._render_frame(index, cam)
-        cache.put(cache_key, grey)
+        if cache_key is not None:  # kept when it leaves the memo, unless its depth was asked
+            self._unsaved[key] = cache_key
         return grey
 
     def depth(self, index: int) -> np.ndarray:
         """cam0's depth along the optical axis (float32 metres; NaN where nothing is seen)."""
         key = (int(index), 0)
+        # whoever needs the depth renders again next time anyway (depth is not cached), so the
+        # grey frame alone would never be read back for it: not worth persisting
+        self._unsaved.pop(key, None)
         if key in self._memo and self._memo[key][1] is not None:
             self._memo.move_to_end(key)
             return self._memo[key][1]
@@ -165,7 +183,7 @@ class SyntheticSequence(Sequence):
         self._memo[key] = (grey, depth)
         self._memo.move_to_end(key)
         while len(self._memo) > _MEMO_FRAMES:
-            self._memo.popitem(last=False)
+            _save_frame(self._frame_cache, self._unsaved, *self._memo.popitem(last=False))
 
     def _draw(self, T_world_cam, cam: int, t_ns: int | None, noise_key: int):
         if not self.appearance.legacy:
@@ -228,6 +246,8 @@ class SyntheticSequence(Sequence):
             from mrsim.data.synth.cache import FrameCache
 
             self._frame_cache = FrameCache()
+            # frames still in the memo, never asked for with their depth: kept at the end
+            weakref.finalize(self, _save_unsaved, self._frame_cache, self._memo, self._unsaved)
         return self._frame_cache
 
     def _frame_key(self, index: int, cam: int) -> dict:
@@ -240,6 +260,24 @@ class SyntheticSequence(Sequence):
             "photometric": repr(self._photometric_params),
             **({} if self.appearance.legacy else {"appearance": self.data_version}),
         }
+
+
+def _save_frame(cache, unsaved: dict, key, entry) -> None:
+    """Write a frame leaving the memo to the frame cache if it is still to be kept."""
+    cache_key = unsaved.pop(key, None)
+    if cache_key is not None:
+        cache.put(cache_key, entry[0])
+
+
+def _save_unsaved(cache, memo: OrderedDict, unsaved: dict) -> None:
+    """At the end of a sequence (or of the process): keep the frames still to be kept."""
+    from mrsim.errors import MrsimError
+
+    try:
+        for key, entry in list(memo.items()):
+            _save_frame(cache, unsaved, key, entry)
+    except (MrsimError, OSError):  # nothing left to tell it to; the next run renders them
+        pass
 
 
 def _flight_states(name: str, seed: int):
