@@ -65,6 +65,7 @@ def simulate(sc: Scenario, prepared, robot_rngs, server_rngs) -> SimOutcome:
     from mrsim.network import LinkFactory, link_timeline, sample_queues
     from mrsim.robot.process import handle_downlink, robot_process
     from mrsim.robot.sender import Outgoing, Sender
+    from mrsim.server.bow_memo import BowMemo
     from mrsim.server.process import Server
     from mrsim.server.vocab_build import load_vocabulary
 
@@ -90,7 +91,7 @@ def simulate(sc: Scenario, prepared, robot_rngs, server_rngs) -> SimOutcome:
             down_senders[robot].offer(Outgoing(seq, data, rec_m))
         return send
 
-    vocabulary = load_vocabulary(sc.descriptor)
+    vocabulary = BowMemo.for_stores(load_vocabulary(sc.descriptor), [p.features for p in prepared])
     server = Server(
         env, sc.server, names, [s.T_B_C for s in states], [s.K for s in states], info.binary,
         code, vocabulary, rec, server_rngs["server"], downlink_sender("correction"),
@@ -123,6 +124,7 @@ def simulate(sc: Scenario, prepared, robot_rngs, server_rngs) -> SimOutcome:
     env.process(sample_queues(env, names, uplinks, downlinks, samples, period_s=0.5))
     env.run(until=end_s + sc.server.drain_s + 1e-6)
     final = server.final_poses()
+    vocabulary.save()
     rec.link_samples = link_timeline(samples, rec.messages)
     return SimOutcome(rec, states, server, uplinks, downlinks, senders, end_s, final,
                       exchanges=exchanges)

@@ -182,11 +182,11 @@ class FeatureStore:
             self._camera = FeatureCamera(self.sequence)
         return self._camera
 
-    def _key(self, index: int) -> dict:
+    def identity(self) -> dict:
+        """What every frame's cache key shares: sequence, descriptor and settings."""
         key = {
             "v": FEATURES_VERSION, "seq": sequence_identity(self.sequence),
-            "t_ns": int(self.sequence.frame_t_ns[index]), "desc": self.descriptor_name,
-            "pose": self._pose_token(index),
+            "desc": self.descriptor_name,
             "window": self.spec.window, "extra": self.spec.extra,
             "max_depth_m": self.spec.max_depth_m,
         }
@@ -194,6 +194,12 @@ class FeatureStore:
             key["weights"] = self._weights
         if self.spec.min_distance_px != _DEFAULT_MIN_DISTANCE_PX:  # keys made before it existed
             key["min_distance_px"] = self.spec.min_distance_px
+        return key
+
+    def _key(self, index: int) -> dict:
+        key = self.identity()
+        key["t_ns"] = int(self.sequence.frame_t_ns[index])
+        key["pose"] = self._pose_token(index)
         return key
 
     def _pose_token(self, index: int) -> str:

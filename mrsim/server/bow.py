@@ -203,6 +203,7 @@ class Vocabulary:
         self._centres64 = _to_u64(self.centres) if self.binary else None
         self._sqnorm = None if self.binary else (self.centres * self.centres).sum(1)
         self._descent_tables = None  # built by _descent() on first lookup
+        self._checksum: str | None = None
 
     # ---------------------------------------------------------------- properties
 
@@ -218,6 +219,13 @@ class Vocabulary:
     def row_width(self) -> int:
         """Bytes per packed binary descriptor, or components per float descriptor."""
         return int(self.centres.shape[1])
+
+    @property
+    def checksum(self) -> str:
+        """SHA-256 of the vocabulary's arrays as stored (the checksum its file carries)."""
+        if self._checksum is None:
+            self._checksum = json.loads(str(self.to_arrays()["header"]))["sha256"]
+        return self._checksum
 
     def __repr__(self) -> str:
         kind = f"binary {8 * self.row_width} bit" if self.binary else f"float {self.row_width}-D"

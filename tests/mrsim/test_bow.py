@@ -405,3 +405,62 @@ def test_ties_and_long_exclusions_keep_the_order():
     assert [k for k, _ in db.query(q, 300)] == expected
     keep_odd = [k for k, _ in db.query(q, 50, exclude=lambda k: k % 7 != 0)]
     assert keep_odd == [i for i in expected if i % 7 == 0][:50]
+
+
+# ------------------------------------------------------------------------------------------
+# the BoW memo (mrsim.server.bow_memo)
+
+
+class _Store:
+    def __init__(self, name):
+        self.name = name
+
+    def identity(self):
+        return {"seq": self.name}
+
+
+def test_memo_returns_what_transform_returns_and_persists(tmp_path, binary_vocab):
+    from mrsim.cache import ArrayCache
+    from mrsim.server.bow_memo import BowMemo
+
+    images, binary_vocab = binary_vocab[1][:6], binary_vocab[2]
+    cache = ArrayCache("bow", root=tmp_path)
+    memo = BowMemo.for_stores(binary_vocab, [_Store("a"), _Store("b")], cache)
+    assert memo.binary == binary_vocab.binary and memo.n_words == binary_vocab.n_words
+    first = [memo.transform(d) for d in images]
+    assert memo.hits == 0 and len(memo) == len(images)
+    assert memo.transform(images[2]) is first[2] and memo.hits == 1
+    assert memo.save() and not memo.save()  # nothing new the second time
+    warm = BowMemo.for_stores(binary_vocab, [_Store("b"), _Store("a")], cache)  # same stores
+    for d in images:
+        got, want = warm.transform(d), binary_vocab.transform(d)
+        assert got.word_ids.dtype == want.word_ids.dtype and got.weights.dtype == want.weights.dtype
+        assert np.array_equal(got.word_ids, want.word_ids)
+        assert np.array_equal(got.weights, want.weights)  # bit for bit
+    assert warm.hits == len(images) and not warm.save()
+    other = BowMemo.for_stores(binary_vocab, [_Store("c")], cache)
+    assert len(other) == 0  # other stores: another entry
+    changed = images[0].copy()
+    changed[0, 0] ^= 1  # one bit: another digest, computed afresh
+    assert np.array_equal(warm.transform(changed).word_ids, binary_vocab.transform(changed).word_ids)
+    assert warm.hits == len(images)
+
+
+def test_memo_reads_a_corrupt_entry_as_missing(tmp_path, binary_vocab):
+    from mrsim.cache import ArrayCache
+    from mrsim.server.bow_memo import BowMemo
+
+    images, binary_vocab = binary_vocab[1][:3], binary_vocab[2]
+    cache = ArrayCache("bow", root=tmp_path)
+    memo = BowMemo.for_stores(binary_vocab, [_Store("a")], cache)
+    for d in images:
+        memo.transform(d)
+    memo.save()
+    (path,) = list(tmp_path.rglob("*.arr"))
+    blob = bytearray(path.read_bytes())
+    blob[-40] ^= 0xFF
+    path.write_bytes(bytes(blob))
+    again = BowMemo.for_stores(binary_vocab, [_Store("a")], cache)
+    assert len(again) == 0  # read as missing
+    assert np.array_equal(again.transform(images[1]).weights, binary_vocab.transform(images[1]).weights)
+    assert again.save()  # rewritten whole
