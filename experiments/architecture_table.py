@@ -90,8 +90,9 @@ def main(argv: list[str]) -> int:
         ax.set_ylabel("joint ATE (m)")
         ax.set_title(f"mh123, {d}, seed {int(t['seed'].iloc[0])}", fontsize=10)
         ax.set_ylim(bottom=0)
-        ax.legend(fontsize=7)
-    fig.tight_layout()
+    handles, labels = axes[0][0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="lower center", ncol=4, fontsize=8, frameon=False)
+    fig.tight_layout(rect=(0, 0.07, 1, 1))
     fig.savefig(out_dir / "architecture.png", dpi=110)
     plt.close(fig)
     return 0
