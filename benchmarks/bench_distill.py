@@ -59,11 +59,11 @@ def keyframe_ms(descriptor, repeats: int, n_corners: int = 650) -> tuple[float, 
 
     import numpy as np
 
-    from descriptors import detect_corners
     from descriptors.patchdata import procedural_texture
 
     image = procedural_texture(np.random.default_rng(4), 752)[:480]
-    keypoints = detect_corners(image, n_corners).astype(np.float32)
+    rng = np.random.default_rng(5)  # keypoints anywhere a patch fits (the time does not depend on where)
+    keypoints = np.stack([rng.uniform(20, 731, n_corners), rng.uniform(20, 459, n_corners)], 1).astype(np.float32)
     descriptor.compute(image, keypoints)
     best = float("inf")
     for _ in range(repeats):
