@@ -58,7 +58,6 @@ class Renderer:
         self._u, self._v = faces.u_xyz, faces.v_xyz
         self._u_grid = np.tile(np.arange(self.width, dtype=np.float32), (self.height, 1))
         self._v_grid = np.tile(np.arange(self.height, dtype=np.float32)[:, None], (1, self.width))
-        self._zeros_u16 = np.zeros((self.height, self.width), np.uint16)
         fu, fv, cu, cv = camera.fu, camera.fv, camera.cu, camera.cv
         w, h, m = self.width, self.height, _MARGIN_PX
         # frustum planes a.x + b.y + c.z >= 0 in camera coordinates (left, right, top, bottom)
@@ -78,22 +77,24 @@ class Renderer:
         R_wc, C = T[:3, :3], T[:3, 3]
         image = np.zeros((self.height, self.width), np.uint8)
         inv_depth = np.zeros((self.height, self.width), np.float32)
+        ids = None
+        if face_ids is not None:
+            su, sv = (np.asarray(a, np.int32).ravel() for a in face_ids)
+            order = np.argsort(sv, kind="stable")  # by row: a face's rows are one slice
+            ids = (su[order], sv[order], np.full(su.shape, -1, np.int32))
         faces, polygons = self._visible_faces(R_wc, C)
-        # which face wrote each pixel last: its drawing rank + 1 (0: none), for face_ids
-        drawn = None if face_ids is None else np.zeros((self.height, self.width), np.uint16)
         if faces.size:
             maps, levels, planes = self._face_maps(faces, polygons, R_wc, C)
             for k, f in enumerate(faces):
                 tex = self.world.mips[f][levels[k]]
                 px, box = polygons[k]
                 self._draw_face(tex, px, box, maps[k], planes[k], image, inv_depth, cv2,
-                                drawn, k + 1)
-        if face_ids is None:
+                                ids, int(f))
+        if ids is None:
             return image, inv_depth
-        su, sv = (np.asarray(a, np.intp).ravel() for a in face_ids)
-        rank = drawn[sv, su].astype(np.intp)
-        ids = np.concatenate([[-1], faces]).astype(np.int32)[rank]
-        return image, inv_depth, ids
+        out = np.empty_like(ids[2])
+        out[order] = ids[2]
+        return image, inv_depth, out
 
     # -- culling, clipping and per-face set-up -------------------------------------------------
 
@@ -157,7 +158,7 @@ class Renderer:
     # -- rasterisation -------------------------------------------------------------------------
 
     def _draw_face(self, tex, poly_px, box, M_tex_from_px, plane, image, inv_depth, cv2,
-                   drawn=None, rank: int = 0) -> None:
+                   ids=None, face: int = -1) -> None:
         x0, y0, x1, y1 = box
         a, b, c = plane.tolist()
         zb = inv_depth[y0:y1, x0:x1]
@@ -186,6 +187,11 @@ class Renderer:
         sub = mask[by : by + bh, bx : bx + bw]
         cv2.copyTo(warped, sub, image[Y : Y + bh, X : X + bw])
         cv2.copyTo(iz[by : by + bh, bx : bx + bw], sub, zb[by : by + bh, bx : bx + bw])
-        if drawn is not None:  # this face's rank where it now shows
-            cv2.add(self._zeros_u16[:bh, :bw], rank, dst=drawn[Y : Y + bh, X : X + bw],
-                    mask=sub)
+        if ids is not None:  # the sample pixels (sorted by row) this face now covers
+            su, sv, out = ids
+            lo, hi = np.searchsorted(sv, (Y, Y + bh))
+            u = su[lo:hi]
+            inside = np.flatnonzero((u >= X) & (u < X + bw))
+            if inside.size:
+                hit = sub[sv[lo:hi][inside] - Y, u[inside] - X] > 0
+                out[lo + inside[hit]] = face
