@@ -13,21 +13,16 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import shutil
-import tempfile
 from pathlib import Path
 
+from descriptors.atomic import atomic_path, atomic_write_text
 from descriptors.errors import DescriptorError
 from descriptors.weights import WEIGHTS_DIR
 
 
 def _write_text(path: Path, text: str) -> None:
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
-    with os.fdopen(fd, "w") as f:
-        f.write(text)
-    os.chmod(tmp, 0o644)
-    os.replace(tmp, path)
+    atomic_write_text(path, text)
 
 
 def keep_as(name: str, new_name: str, note: str, weights_dir: Path = WEIGHTS_DIR) -> Path:
@@ -42,9 +37,8 @@ def keep_as(name: str, new_name: str, note: str, weights_dir: Path = WEIGHTS_DIR
     body = card.read_text() if card.is_file() else ""
     body = body.replace(f"# {name}\n", "", 1)
     _write_text(dst.with_suffix(".md"), f"# {new_name}\n\n{note}\n\n{body}")
-    tmp = dst.with_name(f".{dst.name}.copy")
-    shutil.copyfile(src, tmp)
-    os.replace(tmp, dst)
+    with atomic_path(dst) as tmp:
+        shutil.copyfile(src, tmp)
     return dst
 
 

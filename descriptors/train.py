@@ -39,18 +39,10 @@ class TrainResult:
 
 def _save_npz(path: Path, **arrays) -> None:
     """``np.savez`` through a temp file of its own (runs sharing a data folder never collide)."""
-    import os
-    import tempfile
+    from descriptors.atomic import atomic_path
 
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".npz", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as f:
-            np.savez(f, **arrays)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    with atomic_path(path, suffix=".npz") as tmp, open(tmp, "wb") as f:
+        np.savez(f, **arrays)
 
 
 def _cached_pairs(path: Path, key: str, make: Callable[[], PatchPairs]) -> PatchPairs:

@@ -4,10 +4,10 @@
 from __future__ import annotations
 
 import os
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
+from descriptors.atomic import atomic_path
 from descriptors.errors import DescriptorError
 
 WEIGHTS_DIR = Path(__file__).resolve().parent / "weights"
@@ -35,16 +35,8 @@ def weights_path(name_or_path: str | os.PathLike, weights_dir: Path | None = Non
 def atomic_torch_save(obj, path: Path) -> None:
     import torch
 
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
-    os.close(fd)
-    try:
+    with atomic_path(path) as tmp:
         torch.save(obj, tmp)
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
 
 
 def save_weights(path: Path, net, info: WeightsInfo) -> None:

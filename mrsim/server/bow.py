@@ -20,7 +20,6 @@ import hashlib
 import io
 import json
 import os
-import tempfile
 import zipfile
 from collections import deque
 from collections.abc import Callable, Hashable, Sequence
@@ -29,6 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
+from mrsim.atomic import atomic_write
 from mrsim.errors import MrsimError
 
 FORMAT_VERSION = 1
@@ -433,16 +433,7 @@ class Vocabulary:
         path = Path(path)
         buf = io.BytesIO()
         np.savez_compressed(buf, **self.to_arrays())
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-        try:
-            with os.fdopen(fd, "wb") as fh:
-                fh.write(buf.getvalue())
-            os.chmod(tmp, 0o644)  # mkstemp makes it owner-only
-            os.replace(tmp, path)
-        except BaseException:
-            Path(tmp).unlink(missing_ok=True)
-            raise
+        atomic_write(path, lambda fh: fh.write(buf.getvalue()))
         return path
 
     @classmethod
