@@ -95,7 +95,7 @@ def test_cli_sweep_prints_progress_lines_on_a_pipe_and_none_with_quiet(tmp_path,
                                                                       capsys):
     from mrsim.cli import main
     from mrsim.experiments import executor
-    from tests.mrsim.test_sweep_support import fake_runner, write_sweep
+    from tests.mrsim.experiments.test_sweep_support import fake_runner, write_sweep
 
     monkeypatch.setattr(executor, "scenario_runner", fake_runner)
     grid = "base: tiny.yaml\naxes:\n  link: [64kbps, unlimited]\n  seed: [1]\n"

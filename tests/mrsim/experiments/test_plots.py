@@ -19,7 +19,7 @@ from mrsim.experiments.tables import (
     paper_method,
     rmse_table,
 )
-from tests.mrsim.test_sweep_support import (  # noqa: F401 - fixture
+from tests.mrsim.experiments.test_sweep_support import (  # noqa: F401 - fixture
     _links_checked_only_when_netmodels_exists,
     fake_runner,
     install_netmodels_shim,

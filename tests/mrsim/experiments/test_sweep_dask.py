@@ -20,14 +20,14 @@ from mrsim.experiments.dask_backend import SCHEMES, check_scheduler_address
 from mrsim.experiments.executor import Lost, RunOutcome, RunTask, cache_group, drive
 from mrsim.experiments.sweep import load_sweep, plan_sweep
 from mrsim.experiments.version import package_roots, project_version, source_digest
-from tests.mrsim.test_sweep_support import (  # noqa: F401 - fixture
+from tests.mrsim.experiments.test_sweep_support import (  # noqa: F401 - fixture
     _links_checked_only_when_netmodels_exists,
     assert_same_run_files,
     fake_runner,
     write_sweep,
 )
 
-ROOT = Path(__file__).resolve().parents[2]
+ROOT = Path(__file__).resolve().parents[3]
 GRID = "base: tiny.yaml\naxes:\n  descriptor: [orb256, brief256]\n  seed: [1, 2, 3]\n"
 
 

@@ -6,7 +6,7 @@ import pytest
 
 from mrsim.errors import ConfigError
 from mrsim.experiments.sweep import RunPoint, load_sweep, loss_overrides, plan_sweep
-from tests.mrsim.test_sweep_support import (  # noqa: F401 - fixture
+from tests.mrsim.experiments.test_sweep_support import (  # noqa: F401 - fixture
     _links_checked_only_when_netmodels_exists,
     write_scenario,
     write_sweep,

@@ -18,7 +18,7 @@ from mrsim.experiments.report.data import (
     keyframe_latency_s,
     load_run,
 )
-from tests.mrsim.test_sweep_support import write_fake_run
+from tests.mrsim.experiments.test_sweep_support import write_fake_run
 
 DATA_URI = re.compile(r"src='data:(image/[a-z]+);base64,([A-Za-z0-9+/=]+)'")
 

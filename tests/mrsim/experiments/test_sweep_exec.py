@@ -18,13 +18,13 @@ from mrsim.errors import MrsimError
 from mrsim.experiments.executor import run_sweep
 from mrsim.experiments.store import RunStore
 from mrsim.experiments.sweep import load_sweep, plan_sweep
-from tests.mrsim.test_sweep_support import (  # noqa: F401 - fixture
+from tests.mrsim.experiments.test_sweep_support import (  # noqa: F401 - fixture
     _links_checked_only_when_netmodels_exists,
     fake_runner,
     write_sweep,
 )
 
-ROOT = Path(__file__).resolve().parents[2]
+ROOT = Path(__file__).resolve().parents[3]
 
 GRID = """\
 base: tiny.yaml
@@ -219,7 +219,7 @@ SCRIPT = """\
 import io, sys
 from pathlib import Path
 sys.path.insert(0, {root!r})
-from tests.mrsim.test_sweep_support import fake_runner, install_netmodels_shim
+from tests.mrsim.experiments.test_sweep_support import fake_runner, install_netmodels_shim
 install_netmodels_shim()
 from mrsim.experiments.executor import run_sweep
 from mrsim.experiments.sweep import load_sweep, plan_sweep

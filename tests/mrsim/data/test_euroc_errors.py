@@ -10,7 +10,7 @@ import pytest
 from mrsim.data.euroc import EurocSequence, read_ground_truth, sequence_name
 from mrsim.data.sources import open_source
 from mrsim.errors import ConfigError, DatasetError
-from tests.mrsim.test_asl_roundtrip import TinySequence, install_fake_synth, write_tiny
+from tests.mrsim.data.test_asl_roundtrip import TinySequence, install_fake_synth, write_tiny
 
 
 @pytest.fixture

@@ -9,7 +9,7 @@ import pytest
 from mrsim.config.scenario import load_scenario
 from mrsim.errors import ConfigError
 
-ROOT = Path(__file__).resolve().parents[2]
+ROOT = Path(__file__).resolve().parents[3]
 TINY = ROOT / "scenarios" / "tiny.yaml"
 
 

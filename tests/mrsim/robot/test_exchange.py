@@ -182,7 +182,7 @@ def test_budget_per_pair_over_a_sliding_period():
 def test_tiny_scenario_loads_with_exchange_overrides():
     from pathlib import Path
 
-    tiny = Path(__file__).resolve().parents[2] / "scenarios" / "tiny.yaml"
+    tiny = Path(__file__).resolve().parents[3] / "scenarios" / "tiny.yaml"
     sc = load_scenario(tiny, {"strategy": "adaptive", "exchange.latency_target_s": 0.5})
     assert sc.exchange.strategy == "adaptive" and sc.exchange.latency_target_s == 0.5
 

@@ -7,7 +7,7 @@ import pytest
 
 from mrsim.cli import main
 from mrsim.data.euroc import EurocSequence
-from tests.mrsim.test_asl_roundtrip import install_fake_synth, write_tiny
+from tests.mrsim.data.test_asl_roundtrip import install_fake_synth, write_tiny
 
 
 def _run(capsys, *argv: str) -> tuple[int, str, str]:

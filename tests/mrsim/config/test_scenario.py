@@ -5,7 +5,7 @@ import pytest
 from mrsim.config.scenario import load_scenario, resolve_key, scenario_from_dict
 from mrsim.errors import ConfigError
 
-ROOT = Path(__file__).resolve().parents[2]
+ROOT = Path(__file__).resolve().parents[3]
 BASE = {"name": "t", "robots": [{"name": "a", "source": "synthetic:MH_01"}]}
 
 

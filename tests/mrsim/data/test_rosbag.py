@@ -16,7 +16,7 @@ from mrsim.data.rosbag import RosbagSequence
 from mrsim.data.rosbag_writer import write_bag
 from mrsim.data.sources import open_source
 from mrsim.errors import ConfigError, DatasetError
-from tests.mrsim.test_asl_roundtrip import TinySequence
+from tests.mrsim.data.test_asl_roundtrip import TinySequence
 
 CLIP_S = 2.0
 BAGS = {"ros1": ("MH_01.bag", 1, "sqlite3"), "ros2": ("MH_01_ros2", 2, "sqlite3"),

@@ -8,7 +8,7 @@ import pytest
 from mrsim.data.euroc import EurocSequence
 from mrsim.data.rectify import stereo_rectification, undistortion
 from mrsim.data.types import PinholeCamera
-from tests.mrsim.test_euroc import CAM0_DISTORTION
+from tests.mrsim.data.test_euroc import CAM0_DISTORTION
 
 CAM0 = PinholeCamera(752, 480, 458.654, 457.296, 367.215, 248.375, distortion=CAM0_DISTORTION)
 CAM1 = PinholeCamera(752, 480, 457.587, 456.134, 379.999, 255.238,

@@ -20,7 +20,7 @@ from mrsim.server.pcm import (
     cycle_d2,
     max_clique,
 )
-from tests.mrsim.test_posegraph import false_loops, make_world, true_loops
+from tests.mrsim.server.test_posegraph import false_loops, make_world, true_loops
 
 
 def _path_m(odom: np.ndarray, k: int) -> float:

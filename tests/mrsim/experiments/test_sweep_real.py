@@ -12,7 +12,7 @@ import pytest
 from mrsim.experiments.executor import run_sweep
 from mrsim.experiments.sweep import load_sweep, plan_sweep
 
-ROOT = Path(__file__).resolve().parents[2]
+ROOT = Path(__file__).resolve().parents[3]
 
 
 def _sweep(tmp_path: Path, body: str, workers: int = 2):

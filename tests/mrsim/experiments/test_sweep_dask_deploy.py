@@ -21,7 +21,7 @@ from mrsim.errors import MrsimError
 from mrsim.experiments.executor import run_sweep
 from mrsim.experiments.store import RunStore
 from mrsim.experiments.sweep import load_sweep, plan_sweep
-from tests.mrsim.test_sweep_support import (  # noqa: F401 - fixture
+from tests.mrsim.experiments.test_sweep_support import (  # noqa: F401 - fixture
     _links_checked_only_when_netmodels_exists,
     assert_same_run_files,
     fake_runner,
@@ -33,7 +33,7 @@ psutil = pytest.importorskip("psutil")
 
 from mrsim.experiments.deploy import LocalDeployment  # noqa: E402 - after the skips
 
-ROOT = Path(__file__).resolve().parents[2]
+ROOT = Path(__file__).resolve().parents[3]
 FAKE_SLEEP_S = 1.0  # a fake run's length on the workers (the real runner ignores it)
 GRID = """\
 base: tiny.yaml
