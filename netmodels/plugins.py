@@ -299,9 +299,10 @@ class ModelLink:
         return f"ModelLink({self.name!r}, {self.spec})"
 
 
-def simulate_plugin_trace(spec: PluginLinkSpec, sends, seed: int = 0) -> list[float | None]:
-    """``simulate_trace`` for a plugin link: per ``(t_send_s, size_bytes)``, in time order, the
-    delivery time or ``None`` (lost), through :class:`ModelLink` with ``default_rng(seed)``."""
+def replay_plugin(spec: PluginLinkSpec, sends, seed: int = 0, until: float | None = None):
+    """Send ``(t_send_s, size_bytes)`` messages, in time order, through a :class:`ModelLink` of
+    ``spec`` with ``default_rng(seed)``; run until ``until`` (default: the end). Returns the link
+    and, per message, its delivery record (``None`` while undelivered)."""
     import simpy
 
     sends = [(float(t), n) for t, n in sends]
@@ -309,10 +310,10 @@ def simulate_plugin_trace(spec: PluginLinkSpec, sends, seed: int = 0) -> list[fl
         raise NetmodelsError("sends must be in time order (t_send_s never decreasing)")
     env = simpy.Environment()
     link = ModelLink(env, spec, np.random.default_rng(seed), "replay")
-    out: list[float | None] = [None] * len(sends)
+    deliveries: list = [None] * len(sends)
 
     def record(ev) -> None:
-        out[ev.value.message_id] = ev.value.t_delivered_s
+        deliveries[ev.value.message_id] = ev.value
 
     def sender():
         for i, (t, size) in enumerate(sends):
@@ -321,8 +322,15 @@ def simulate_plugin_trace(spec: PluginLinkSpec, sends, seed: int = 0) -> list[fl
             link.send(i, size).callbacks.append(record)
 
     env.process(sender())
-    env.run()
-    return out
+    env.run(until=until)
+    return link, deliveries
+
+
+def simulate_plugin_trace(spec: PluginLinkSpec, sends, seed: int = 0) -> list[float | None]:
+    """``simulate_trace`` for a plugin link: per ``(t_send_s, size_bytes)``, in time order, the
+    delivery time or ``None`` (lost), through :class:`ModelLink` with ``default_rng(seed)``."""
+    _, deliveries = replay_plugin(spec, sends, seed)
+    return [None if d is None else d.t_delivered_s for d in deliveries]
 
 
 def make_link(env, spec, rng: np.random.Generator | None, name: str = ""):

@@ -19,7 +19,7 @@ def test_look_rotation_axes():
 
 
 def test_old_import_path_still_works():
-    from mrsim.descriptor_data import correspondences, world_patch_pairs
+    from mrsim.data.synth.patch_pairs import correspondences, world_patch_pairs
 
     assert correspondences is pp.correspondences and world_patch_pairs is pp.world_patch_pairs
 

@@ -13,14 +13,12 @@ import math
 import sys
 from pathlib import Path
 
-import numpy as np
 import pytest
-import simpy
 from hypothesis import given
 from hypothesis import strategies as st
 
 from netmodels.errors import NetmodelsError
-from netmodels.plugins import LinkPlugin, PluginLinkSpec, Transmission, find_plugins, load_plugin, make_link
+from netmodels.plugins import LinkPlugin, PluginLinkSpec, Transmission, find_plugins, load_plugin, replay_plugin
 from tests.mrsim.plugins_support import Overtaking
 from tests.netmodels.helpers import send_traces
 from tests.netmodels.test_properties import SETTINGS
@@ -54,22 +52,7 @@ def _specs(entry) -> list[PluginLinkSpec]:
 
 
 def _replay(spec, sends, seed, t_stop=None):
-    env = simpy.Environment()
-    link = make_link(env, spec, np.random.default_rng(seed), "test")
-    deliveries = [None] * len(sends)
-
-    def done(ev):
-        deliveries[ev.value.message_id] = ev.value
-
-    def sender():
-        for i, (t, size) in enumerate(sends):
-            if t > env.now:
-                yield env.timeout(t - env.now)
-            link.send(i, size).callbacks.append(done)
-
-    env.process(sender())
-    env.run(until=t_stop)
-    return link, deliveries
+    return replay_plugin(spec, sends, seed, until=t_stop)
 
 
 @pytest.fixture(scope="module", params=_plugins())

@@ -7,18 +7,11 @@ import pytest
 from mrsim.errors import ConfigError
 from mrsim.experiments.sweep import RunPoint, load_sweep, loss_overrides, plan_sweep
 from tests.mrsim.experiments.test_sweep_support import (  # noqa: F401 - fixture
+    GRID,
     _links_checked_only_when_netmodels_exists,
     write_scenario,
     write_sweep,
 )
-
-GRID = """\
-base: tiny.yaml
-axes:
-  descriptor: [orb256, brief256]
-  link: [64kbps, 512kbps, unlimited]
-  seed: [1, 2]
-"""
 
 
 def test_full_grid_expands_in_order_last_axis_fastest(tmp_path):

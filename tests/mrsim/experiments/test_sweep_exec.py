@@ -19,20 +19,13 @@ from mrsim.experiments.executor import run_sweep
 from mrsim.experiments.store import RunStore
 from mrsim.experiments.sweep import load_sweep, plan_sweep
 from tests.mrsim.experiments.test_sweep_support import (  # noqa: F401 - fixture
+    GRID,
     _links_checked_only_when_netmodels_exists,
     fake_runner,
     write_sweep,
 )
 
 ROOT = Path(__file__).resolve().parents[3]
-
-GRID = """\
-base: tiny.yaml
-axes:
-  descriptor: [orb256, brief256]
-  link: [64kbps, 512kbps, unlimited]
-  seed: [1, 2]
-"""
 
 
 def _plan(tmp_path, body=GRID):

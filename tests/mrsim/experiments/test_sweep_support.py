@@ -33,6 +33,16 @@ RATES_BPS = {"32kbps": 32e3, "64kbps": 64e3, "128kbps": 128e3, "512kbps": 512e3,
 BITS = {"brief256": 256, "orb256": 256, "sift128": 4096}
 
 
+# A 2 x 3 x 2 sweep of tiny.yaml that several sweep tests share.
+GRID = """\
+base: tiny.yaml
+axes:
+  descriptor: [orb256, brief256]
+  link: [64kbps, 512kbps, unlimited]
+  seed: [1, 2]
+"""
+
+
 @pytest.fixture(autouse=True)
 def _links_checked_only_when_netmodels_exists(monkeypatch):
     """Until netmodels exports ``parse_link``, tests take it from ``netmodels.spec``."""
