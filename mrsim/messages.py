@@ -12,10 +12,13 @@ KeyframeMessage (version 1), little-endian::
     (n_window + n_extra) x descriptor  (packed bits, or f32 per component for float descriptors)
     u32 CRC32 of everything before it
 
-KeyframeMessage, compressed (version 2; ``exchange.compression`` lossless / quantised): the same
-header with version 2, then u8 compression code (1 lossless, 2 quantised), then the arrays packed
-by :mod:`mrsim.compression` (a Zstandard frame), then u32 CRC32 of everything before it.
-Uncompressed keyframes stay version 1, byte for byte.
+KeyframeMessage, compressed (version 3; ``exchange.compression`` lossless / quantised): the same
+header with version 3, then u8 compression code (1 lossless, 2 quantised), then the arrays packed
+by :mod:`mrsim.compression` (one Zstandard frame: keypoints as integers where they are, 3D
+points as z plus the residual of x, y against a pinhole prediction), then u32 CRC32 of
+everything before it. Version 2 (the same framing, the arrays packed without prediction:
+:mod:`mrsim.compression_v2`) still decodes; nothing writes it. Uncompressed keyframes stay
+version 1, byte for byte.
 
 CorrectionMessage: magic "MRCO" | u8 version | u16 robot id | u32 sequence | u32 based-on keyframe id
 | u16 map id | 7 x f64 T_map_odom | u32 CRC32.
@@ -63,7 +66,8 @@ GL_MAGIC = b"MRGL"
 RQ_MAGIC = b"MRRQ"
 OD_MAGIC = b"MROD"
 VERSION = 1
-VERSION_COMPRESSED = 2  # keyframes whose arrays are compressed
+VERSION_COMPRESSED = 3  # keyframes whose arrays are compressed (mrsim.compression)
+VERSION_COMPRESSED_V2 = 2  # the first packing: decoded (mrsim.compression_v2), never written
 _KF_HEAD = struct.Struct("<4sBBHHIq7dHH")
 _CO = struct.Struct("<4sBHIIH7d")
 _GL_HEAD = struct.Struct("<4sBBHIq7dH")
@@ -251,13 +255,13 @@ def decode(data: bytes, binary_by_code: dict[int, bool] | None = None):
         raise CodecError(f"truncated keyframe message: {len(data)} bytes")
     body = _check_crc(data)
     _, ver, code, bits, rid, kf, t_ns, *rest = _KF_HEAD.unpack_from(body)
-    if ver not in (VERSION, VERSION_COMPRESSED):
+    if ver not in (VERSION, VERSION_COMPRESSED, VERSION_COMPRESSED_V2):
         raise CodecError(f"unknown keyframe message version {ver}")
     pose, (nw, ne) = rest[:7], rest[7:]
     n = nw + ne
     binary = True if binary_by_code is None else binary_by_code.get(code, True)
-    if ver == VERSION_COMPRESSED:
-        return _decode_compressed(body, (rid, kf, t_ns, pose, nw, n, code, bits), binary)
+    if ver in (VERSION_COMPRESSED, VERSION_COMPRESSED_V2):
+        return _decode_compressed(body, (rid, kf, t_ns, pose, nw, n, code, bits), binary, ver)
     desc_bytes = n * (bits // 8)
     expected = _KF_HEAD.size + n * 8 + nw * 12 + desc_bytes
     if len(body) != expected:
@@ -274,7 +278,7 @@ def decode(data: bytes, binary_by_code: dict[int, bool] | None = None):
     return KeyframeMessage(rid, kf, t_ns, vec_to_pose(pose), kps, pts, desc, code, bits)
 
 
-def _decode_compressed(body: bytes, head: tuple, binary: bool) -> KeyframeMessage:
+def _decode_compressed(body: bytes, head: tuple, binary: bool, ver: int) -> KeyframeMessage:
     rid, kf, t_ns, pose, nw, n, code, bits = head
     if len(body) < _KF_HEAD.size + 1:
         raise CodecError("truncated compressed keyframe message")
@@ -282,9 +286,12 @@ def _decode_compressed(body: bytes, head: tuple, binary: bool) -> KeyframeMessag
     if method not in COMPRESSION_NAMES or method == 0:
         raise CodecError(f"unknown compression code {method}")
     cols = bits // 8 if binary else bits // 32
+    unpack = unpack_arrays
+    if ver == VERSION_COMPRESSED_V2:
+        from mrsim.compression_v2 import unpack_arrays_v2 as unpack
     try:
-        kps, pts, desc = unpack_arrays(body[_KF_HEAD.size + 1:], n, nw, cols, binary,
-                                       COMPRESSION_NAMES[method])
+        kps, pts, desc = unpack(body[_KF_HEAD.size + 1:], n, nw, cols, binary,
+                                COMPRESSION_NAMES[method])
     except CompressionError as exc:
         raise CodecError(f"compressed keyframe message: {exc}") from None
     return KeyframeMessage(rid, kf, t_ns, vec_to_pose(pose), kps, pts, desc, code, bits)
