@@ -2,18 +2,27 @@
 
     python benchmarks/bench_render.py [--sequence MH_01] [--appearance euroc] [--frames 300]
                                       [--threads N] [--all-frames]
+    python benchmarks/bench_render.py --check [--record FILE | --against FILE] [--every N]
 
 Renders cam0 + depth (the simulator's keyframe path: rasterise, photometric effects, depth in
 metres; for ``euroc``/``hard`` also light, auto-exposure, motion blur, lens and sensor) at frames
-spread along the flight and prints frames per second, wall and CPU. The
-target is >= 40 frames/s on a 2-core machine. ``--all-frames`` renders every frame of the
+spread along the flight and prints frames per second, wall and CPU, and the CPU milliseconds of
+each stage. The target is >= 40 frames/s on one core. ``--all-frames`` renders every frame of the
 sequence from both cameras (what writing a full ASL folder does) and reports peak memory.
 The frame cache is bypassed for the render figures and measured on its own.
+
+``--check`` renders a fixed set of frames (20 spread over each of MH_01, MH_03 and MH_05; with
+``--every N`` every N-th frame of all five sequences) in every appearance and prints one digest
+per appearance and sequence (cam0 image, cam0 depth and cam1 image of every frame, bit for bit);
+``--record FILE`` writes the per-frame digests, ``--against FILE`` compares with such a file,
+lists the frames that differ and exits 1 if any does: a renderer change that is meant to be
+exact shows it with one command.
 """
 
 from __future__ import annotations
 
 import argparse
+import hashlib
 import os
 import resource
 import tempfile
@@ -30,6 +39,104 @@ def _timed(fn, items):
     return (time.perf_counter() - w0) / n, (time.process_time() - c0) / n
 
 
+# (object path from the sequence's cam0 renderer, method, label) of the stages timed per frame
+_HALL_STAGES = (
+    ("renderer", "render", "rasterise (canvas albedo, inverse depth, face ids)"),
+    ("renderer", "_visible_faces", "  of which culling, clipping, ordering"),
+    ("renderer", "_face_maps", "  of which per-face maps and texture levels"),
+    ("", "_light", "light at the coarse samples"),
+    ("", "_expose", "auto-exposure"),
+    ("", "_blur_vectors", "motion-blur vectors"),
+    ("", "_sample", "blur samples through the lens"),
+    ("", "_sensor", "sensor noise"),
+    ("", "_standard_depth", "depth in the undistorted camera"),
+)
+_EASY_STAGES = (
+    ("", "render", "rasterise (albedo, inverse depth)"),
+    ("", "_visible_faces", "  of which culling, clipping, ordering"),
+    ("", "_face_maps", "  of which per-face maps and texture levels"),
+)
+
+
+def _time_stages(root, stages) -> dict:
+    """Wrap the listed methods of ``root`` (or of ``root.<path>``) so that each call adds its
+    CPU seconds to the returned ``{label: seconds}``."""
+    spent = {}
+
+    def wrap(obj, name, label):
+        fn = getattr(obj, name)
+
+        def timed(*args, **kwargs):
+            c0 = time.process_time()
+            try:
+                return fn(*args, **kwargs)
+            finally:
+                spent[label] = spent.get(label, 0.0) + time.process_time() - c0
+
+        setattr(obj, name, timed)
+
+    for path, name, label in stages:
+        wrap(getattr(root, path) if path else root, name, label)
+    return spent
+
+
+def _print_stages(stages, spent: dict, total_cpu_s: float, n_frames: int) -> None:
+    top = 0.0
+    for _, _, label in stages:
+        seconds = spent.get(label, 0.0)
+        if not label.startswith(" "):
+            top += seconds
+        print(f"    {label:<50s} {seconds / n_frames * 1e3:6.2f} ms")
+    print(f"    {'everything else (gain, resize, memo, poses)':<50s} "
+          f"{(total_cpu_s - top) / n_frames * 1e3:6.2f} ms")
+
+
+def _check(a) -> int:
+    """The ``--check`` mode: digests of a fixed set of frames in every appearance."""
+    import json
+
+    from mrsim.atomic import atomic_write_text
+    from mrsim.data.synth import KNOWN_SEQUENCES, make_sequence
+    from mrsim.data.synth.frame_digest import (
+        CHECK_APPEARANCES, CHECK_SEQUENCES, frame_digest, spread_frames,
+    )
+
+    wanted = None
+    if a.against:
+        with open(a.against) as f:
+            wanted = json.load(f)
+    sequences = KNOWN_SEQUENCES if a.every else CHECK_SEQUENCES
+    recorded, n_differ, n_frames = {}, 0, 0
+    for appearance in CHECK_APPEARANCES:
+        for name in sequences:
+            c0 = time.process_time()
+            seq = make_sequence(name, seed=0, appearance=appearance)
+            n = len(seq.frame_t_ns)
+            frames = range(0, n, a.every) if a.every else spread_frames(n, 20)
+            got = {str(i): frame_digest(seq, i) for i in frames}
+            recorded[f"{appearance}/{name}"] = got
+            total = hashlib.blake2b("".join(got.values()).encode(), digest_size=8).hexdigest()
+            line = (f"{appearance:>5s} {name}: {len(got):5d} frames, digest {total} "
+                    f"({(time.process_time() - c0) / len(got) * 1e3:.0f} ms CPU per frame)")
+            if wanted is not None:
+                ref = wanted.get(f"{appearance}/{name}", {})
+                common = sorted(set(got) & set(ref), key=int)
+                differ = [i for i in common if got[i] != ref[i]]
+                n_differ += len(differ)
+                n_frames += len(common)
+                line += (f"; {len(common)} compared, {len(differ)} differ"
+                         + (f": frames {', '.join(differ[:12])}" if differ else ""))
+            print(line, flush=True)
+    if a.record:
+        atomic_write_text(a.record, json.dumps(recorded, indent=0))
+        print(f"per-frame digests written to {a.record}")
+    if wanted is not None:
+        verdict = "IDENTICAL" if n_differ == 0 and n_frames else "DIFFERENT"
+        print(f"{verdict}: {n_differ} of {n_frames} frames differ from {a.against}")
+        return 0 if verdict == "IDENTICAL" else 1
+    return 0
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--sequence", default="MH_01")
@@ -37,14 +144,22 @@ def main() -> None:
     ap.add_argument("--frames", type=int, default=300, help="frames to render per measurement")
     ap.add_argument("--threads", type=int, default=None, help="cv2.setNumThreads (default: cv2's)")
     ap.add_argument("--all-frames", action="store_true", help="render every frame, both cameras")
+    ap.add_argument("--check", action="store_true",
+                    help="digests of fixed frames in every appearance (no timing)")
+    ap.add_argument("--every", type=int, default=0,
+                    help="--check: every N-th frame of all five sequences instead")
+    ap.add_argument("--record", help="--check: write the per-frame digests to this JSON file")
+    ap.add_argument("--against", help="--check: compare with digests written by --record")
     a = ap.parse_args()
-    os.environ["MRSIM_CACHE"] = tempfile.mkdtemp(prefix="mrsim-bench-render-")
     os.environ["MRSIM_FRAME_CACHE_MB"] = "0"
 
     import cv2
 
     if a.threads is not None:
         cv2.setNumThreads(a.threads)
+    if a.check:
+        raise SystemExit(_check(a))
+    os.environ["MRSIM_CACHE"] = tempfile.mkdtemp(prefix="mrsim-bench-render-")
     from mrsim.data.synth import KNOWN_SEQUENCES, get_appearance, make_sequence
     from mrsim.data.synth.cache import FrameCache
     from mrsim.data.synth.trajectories import PLANS, SmoothFlight
@@ -93,8 +208,16 @@ def main() -> None:
     wall, cpu = _timed(keyframe, frames)
     print(
         f"cam0 image + depth (metres)    : {1 / wall:6.1f} frames/s wall, "
-        f"{cpu * 1e3:5.1f} ms CPU per frame   (target >= 40 frames/s)"
+        f"{cpu * 1e3:5.1f} ms CPU per frame = {1 / cpu:5.1f} frames/s per core "
+        "(target >= 40)"
     )
+    stages = _EASY_STAGES if seq.appearance.legacy else _HALL_STAGES
+    spent = _time_stages(seq._renderer(0), stages)
+    c0 = time.process_time()
+    for i in frames:
+        keyframe(i)
+    print(f"  CPU per stage (a second pass over the same {len(frames)} frames):")
+    _print_stages(stages, spent, time.process_time() - c0, len(frames))
     wall, cpu = _timed(lambda i: seq.image(i, 1), frames)
     print(
         f"cam1 image (when asked)        : {1 / wall:6.1f} frames/s wall, "

@@ -58,6 +58,9 @@ class Renderer:
         self._u, self._v = faces.u_xyz, faces.v_xyz
         self._u_grid = np.tile(np.arange(self.width, dtype=np.float32), (self.height, 1))
         self._v_grid = np.tile(np.arange(self.height, dtype=np.float32)[:, None], (1, self.width))
+        self._zeros_i32 = np.zeros((self.height, self.width), np.int32)
+        self._shape0 = np.array([m[0].shape for m in world.mips], dtype=np.float64)  # (F, 2)
+        self._n_levels = np.array([len(m) for m in world.mips])
         fu, fv, cu, cv = camera.fu, camera.fv, camera.cu, camera.cv
         w, h, m = self.width, self.height, _MARGIN_PX
         # frustum planes a.x + b.y + c.z >= 0 in camera coordinates (left, right, top, bottom)
@@ -77,30 +80,30 @@ class Renderer:
         R_wc, C = T[:3, :3], T[:3, 3]
         image = np.zeros((self.height, self.width), np.uint8)
         inv_depth = np.zeros((self.height, self.width), np.float32)
-        ids = None
-        if face_ids is not None:
-            su, sv = (np.asarray(a, np.int32).ravel() for a in face_ids)
-            order = np.argsort(sv, kind="stable")  # by row: a face's rows are one slice
-            ids = (su[order], sv[order], np.full(su.shape, -1, np.int32))
-        faces, polygons = self._visible_faces(R_wc, C)
+        # which face drew each pixel last (the nearest there): a face writes its index where it
+        # writes its texture, so a pixel's entry is the face whose texture it shows
+        owner = None if face_ids is None else np.full((self.height, self.width), -1, np.int32)
+        faces, polygons, boxes = self._visible_faces(R_wc, C)
         if faces.size:
             maps, levels, planes = self._face_maps(faces, polygons, R_wc, C)
-            for k, f in enumerate(faces):
-                tex = self.world.mips[f][levels[k]]
-                px, box = polygons[k]
-                self._draw_face(tex, px, box, maps[k], planes[k], image, inv_depth, cv2,
-                                ids, int(f))
-        if ids is None:
+            corners, nearest_iz = _polygon_set_up(polygons, boxes, planes)
+            mips = self.world.mips
+            for k, (f, L, box, plane, M) in enumerate(zip(
+                    faces.tolist(), levels.tolist(), boxes.tolist(), planes.tolist(),
+                    maps.tolist())):
+                self._draw_face(mips[f][L], corners[k], box, M, plane, nearest_iz[k], image,
+                                inv_depth, cv2, owner, f)
+        if face_ids is None:
             return image, inv_depth
-        out = np.empty_like(ids[2])
-        out[order] = ids[2]
-        return image, inv_depth, out
+        su, sv = (np.asarray(a, np.int32).ravel() for a in face_ids)
+        return image, inv_depth, owner[sv, su]
 
     # -- culling, clipping and per-face set-up -------------------------------------------------
 
     def _visible_faces(self, R_wc: np.ndarray, C: np.ndarray):
-        """Indices of the faces to draw, nearest first, and for each its image polygon (N_i, 2)
-        with its pixel bounding box ``(x0, y0, x1, y1)`` (clipped to the image, end exclusive)."""
+        """Indices of the faces to draw, nearest first, each one's image polygon (N_i, 2) and
+        the (F, 4) pixel bounding boxes ``(x0, y0, x1, y1)`` (clipped to the image, end
+        exclusive)."""
         facing = np.einsum("fi,fi->f", self._normal, C - self._origin) > 1e-9
         idx = np.flatnonzero(facing)
         corners_cam = (self._corners[idx] - C) @ R_wc  # (f, 4, 3)
@@ -108,26 +111,40 @@ class Renderer:
         side = np.einsum("fki,pi->fkp", corners_cam, self._planes)  # (f, 4 corners, 4 planes)
         outside_some_plane = np.any(np.all(side < 0, axis=1), axis=1)
         keep = np.flatnonzero(np.any(in_front, axis=1) & ~outside_some_plane)
-        nearest, faces, polygons = [], [], []
-        for j in keep:
-            poly = corners_cam[j]
-            if not in_front[j].all():
-                poly = _clip_near(poly, self.near_m)
+        # faces wholly in front of the near plane (most): projected together
+        whole = in_front[keep].all(axis=1)
+        hom = corners_cam[keep[whole]] @ self.K.T
+        px_whole = hom[..., :2] / hom[..., 2:3]
+        polygons = list(px_whole)
+        lo, hi = px_whole.min(axis=1), px_whole.max(axis=1)
+        nearest = corners_cam[keep[whole], :, 2].min(axis=1)
+        if not whole.all():  # the others, clipped at the near plane one by one
+            polygons = [None] * len(keep)
+            lo_all, hi_all, near_all = (np.full((len(keep),) + a.shape[1:], np.nan)
+                                        for a in (lo, hi, nearest))
+            for j, px in zip(np.flatnonzero(whole).tolist(), px_whole):
+                polygons[j] = px
+            lo_all[whole], hi_all[whole], near_all[whole] = lo, hi, nearest
+            for j in np.flatnonzero(~whole).tolist():
+                poly = _clip_near(corners_cam[keep[j]], self.near_m)
                 if len(poly) < 3:
                     continue
-            px = poly @ self.K.T
-            px = px[:, :2] / px[:, 2:3]
-            lo, hi = px.min(axis=0), px.max(axis=0)
-            x0, y0 = max(int(np.floor(lo[0])), 0), max(int(np.floor(lo[1])), 0)
-            x1 = min(int(np.ceil(hi[0])) + 1, self.width)
-            y1 = min(int(np.ceil(hi[1])) + 1, self.height)
-            if x1 <= x0 or y1 <= y0:  # entirely beside the image
-                continue
-            nearest.append(poly[:, 2].min())
-            faces.append(idx[j])
-            polygons.append((px, (x0, y0, x1, y1)))
-        order = np.argsort(nearest, kind="stable")
-        return np.asarray(faces, dtype=int)[order], [polygons[k] for k in order]
+                px = poly @ self.K.T
+                px = px[:, :2] / px[:, 2:3]
+                polygons[j], lo_all[j], hi_all[j] = px, px.min(axis=0), px.max(axis=0)
+                near_all[j] = poly[:, 2].min()
+            lo, hi, nearest = lo_all, hi_all, near_all
+        drawn = np.isfinite(nearest)
+        lo, hi = np.where(drawn[:, None], lo, 0.0), np.where(drawn[:, None], hi, -2.0)
+        boxes = np.empty((len(keep), 4), np.int64)
+        boxes[:, :2] = np.maximum(np.floor(lo), 0)
+        boxes[:, 2] = np.minimum(np.ceil(hi[:, 0]) + 1, self.width)
+        boxes[:, 3] = np.minimum(np.ceil(hi[:, 1]) + 1, self.height)
+        # not clipped away, and not entirely beside the image
+        drawn &= (boxes[:, 2] > boxes[:, 0]) & (boxes[:, 3] > boxes[:, 1])
+        rows = np.flatnonzero(drawn)
+        order = rows[np.argsort(nearest[rows], kind="stable")]
+        return idx[keep[order]], [polygons[j] for j in order.tolist()], boxes[order]
 
     def _face_maps(self, faces: np.ndarray, polygons, R_wc: np.ndarray, C: np.ndarray):
         """Per face: the pixel->texel homography at its mip level, the level, and the plane
@@ -136,20 +153,19 @@ class Renderer:
         o_c, n_c = (self._origin[faces] - C) @ R_wc, self._normal[faces] @ R_wc
         d_c = np.sum(n_c * o_c, axis=1)  # plane n.X = d in the camera frame (d < 0: facing us)
         planes = (n_c @ self._K_inv) / d_c[:, None]
-        shapes0 = np.array([self.world.mips[f][0].shape for f in faces], dtype=np.float64)
+        shapes0 = self._shape0[faces]
         h0, w0 = shapes0[:, 0:1], shapes0[:, 1:2]
         A0 = np.stack([u_c / w0, v_c / h0, o_c + 0.5 * u_c / w0 + 0.5 * v_c / h0], axis=2)
         M0 = np.linalg.inv(self.K @ A0)  # pixel -> level-0 texel (homogeneous)
         # the texel footprint (texels per pixel) at each polygon's on-screen centre picks its mip
-        centroid = np.array([p.mean(axis=0) for p, _ in polygons])
+        centroid = _centroids(polygons)
         centre = np.clip(centroid, 0, [self.width - 1, self.height - 1])
         off_plane = np.einsum("fi,fi->f", planes[:, :2], centre) + planes[:, 2] <= 0
         centre[off_plane] = centroid[off_plane]
         q2 = np.einsum("fi,fi->f", M0[:, 2, :2], centre) + M0[:, 2, 2]
         footprint2 = np.abs(np.linalg.det(M0)) / np.maximum(np.abs(q2) ** 3, 1e-300)
         wanted = np.round(0.5 * np.log2(np.maximum(footprint2, 1e-18)) + self.mip_bias)
-        levels = np.array([int(np.clip(L, 0, len(self.world.mips[f]) - 1))
-                           for L, f in zip(wanted, faces)])
+        levels = np.clip(wanted, 0, self._n_levels[faces] - 1).astype(int)
         # cv2.pyrDown keeps every second texel: level-L texel s is level-0 texel 2**L * s
         scale = 0.5 ** levels.astype(np.float64)
         maps = M0 * np.stack([scale, scale, np.ones_like(scale)], axis=1)[:, :, None]
@@ -157,20 +173,19 @@ class Renderer:
 
     # -- rasterisation -------------------------------------------------------------------------
 
-    def _draw_face(self, tex, poly_px, box, M_tex_from_px, plane, image, inv_depth, cv2,
-                   ids=None, face: int = -1) -> None:
+    def _draw_face(self, tex, corners16, box, M_tex_from_px, plane, nearest_iz, image,
+                   inv_depth, cv2, owner=None, face: int = -1) -> None:
+        """Draw one face where it is nearer than what is drawn: ``corners16`` its polygon in
+        1/16 pixels from the box corner, ``nearest_iz`` the plane's largest 1/z over it."""
         x0, y0, x1, y1 = box
-        a, b, c = plane.tolist()
         zb = inv_depth[y0:y1, x0:x1]
-        # the plane's largest 1/z over the polygon (at a vertex); max(x) + c == max(x + c)
-        nearest_iz = float((poly_px @ plane[:2]).max()) + c
         zb_min, zb_max = cv2.minMaxLoc(zb)[:2]
         if zb_min >= nearest_iz:  # everything there is already nearer: hidden
             return
+        a, b, c = plane
         iz = cv2.addWeighted(self._u_grid[y0:y1, x0:x1], a, self._v_grid[y0:y1, x0:x1], b, c)
         mask = np.zeros((y1 - y0, x1 - x0), np.uint8)
-        pts = np.round((poly_px - (x0, y0)) * 16).astype(np.int32)
-        cv2.fillConvexPoly(mask, pts, 255, cv2.LINE_8, 4)
+        cv2.fillConvexPoly(mask, corners16, 255, cv2.LINE_8, 4)
         if zb_max > 0:  # something is drawn there already: keep only where this face is nearer
             cv2.bitwise_and(mask, cv2.compare(iz, zb, cv2.CMP_GT), dst=mask)
         bx, by, bw, bh = cv2.boundingRect(mask)
@@ -178,8 +193,7 @@ class Renderer:
             return
         X, Y = x0 + bx, y0 + by
         # the same map, from pixels of the (X, Y) sub-rectangle: column 2 += col 0 X + col 1 Y
-        M = np.array([[m0, m1, m2 + (m0 * X + m1 * Y)]
-                      for m0, m1, m2 in M_tex_from_px.tolist()])
+        M = np.array([[m0, m1, m2 + (m0 * X + m1 * Y)] for m0, m1, m2 in M_tex_from_px])
         warped = cv2.warpPerspective(
             tex, M, (bw, bh), flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
             borderMode=cv2.BORDER_REPLICATE,
@@ -187,11 +201,35 @@ class Renderer:
         sub = mask[by : by + bh, bx : bx + bw]
         cv2.copyTo(warped, sub, image[Y : Y + bh, X : X + bw])
         cv2.copyTo(iz[by : by + bh, bx : bx + bw], sub, zb[by : by + bh, bx : bx + bw])
-        if ids is not None:  # the sample pixels (sorted by row) this face now covers
-            su, sv, out = ids
-            lo, hi = np.searchsorted(sv, (Y, Y + bh))
-            u = su[lo:hi]
-            inside = np.flatnonzero((u >= X) & (u < X + bw))
-            if inside.size:
-                hit = sub[sv[lo:hi][inside] - Y, u[inside] - X] > 0
-                out[lo + inside[hit]] = face
+        if owner is not None:
+            cv2.add(self._zeros_i32[:bh, :bw], face, dst=owner[Y : Y + bh, X : X + bw],
+                    mask=sub)
+
+
+def _centroids(polygons) -> np.ndarray:
+    """(F, 2) vertex means; the quadrilaterals (most) together (the same sums in the same
+    order as one at a time)."""
+    quads = [k for k, p in enumerate(polygons) if len(p) == 4]
+    out = np.empty((len(polygons), 2))
+    if quads:
+        out[quads] = np.stack([polygons[k] for k in quads]).mean(axis=1)
+    for k, p in enumerate(polygons):
+        if len(p) != 4:
+            out[k] = p.mean(axis=0)
+    return out
+
+
+def _polygon_set_up(polygons, boxes: np.ndarray, planes: np.ndarray):
+    """Per face: its polygon in 1/16 pixels from its box corner (int32, for
+    ``cv2.fillConvexPoly``) and the plane's largest ``1/z`` over the polygon (at a vertex).
+    Computed for all faces at once, with the per-face arithmetic: polygons are padded to one
+    vertex count with copies of their first vertex, which changes neither."""
+    n_vertices = [len(p) for p in polygons]
+    v_max = max(n_vertices)
+    padded = np.empty((len(polygons), v_max, 2))
+    for k, (p, n) in enumerate(zip(polygons, n_vertices)):
+        padded[k, :n] = p
+        padded[k, n:] = p[0]
+    corners16 = np.round((padded - boxes[:, None, :2]) * 16).astype(np.int32)
+    nearest_iz = (padded @ planes[:, :2, None])[..., 0].max(axis=1) + planes[:, 2]
+    return ([c[:n] for c, n in zip(corners16, n_vertices)], nearest_iz.tolist())
