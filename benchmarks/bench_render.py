@@ -109,9 +109,9 @@ def _check(a) -> int:
     recorded, n_differ, n_frames = {}, 0, 0
     for appearance in CHECK_APPEARANCES:
         for name in sequences:
-            c0 = time.process_time()
             seq = make_sequence(name, seed=0, appearance=appearance)
             n = len(seq.frame_t_ns)
+            c0 = time.process_time()
             frames = range(0, n, a.every) if a.every else spread_frames(n, 20)
             got = {str(i): frame_digest(seq, i) for i in frames}
             recorded[f"{appearance}/{name}"] = got

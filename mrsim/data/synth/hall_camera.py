@@ -196,10 +196,12 @@ class HallCamera:
     # -- one frame -----------------------------------------------------------------------------
 
     def record(self, T_world_cam: np.ndarray, lighting: LightingState, *, t_s: float | None,
-               stamp: int, pose_at=None) -> tuple[np.ndarray, np.ndarray, Exposure]:
+               stamp: int, pose_at=None,
+               poses_at=None) -> tuple[np.ndarray, np.ndarray, Exposure]:
         """Raw uint8 frame, exact undistorted depth (float32 m, NaN where nothing is seen) and
         the exposure, for the camera at ``T_world_cam`` (mid-exposure). ``pose_at(dt_s)`` gives
-        the camera pose ``dt_s`` seconds from mid-exposure (None: a still camera, no blur)."""
+        the camera pose ``dt_s`` seconds from mid-exposure (None: a still camera, no blur);
+        ``poses_at(dts_s)`` instead gives the (N, 4, 4) poses at several offsets at once."""
         cv2, a = self._cv2, self.appearance
         T = np.asarray(T_world_cam, np.float64)
         ideal, inv_depth, ids = self.renderer.render(T, face_ids=(self._ci, self._cj))
@@ -207,8 +209,11 @@ class HallCamera:
         albedo_coarse = ideal[self._cj, self._ci].astype(np.float32) * np.float32(1 / 255)
         exposure = self._expose(albedo_coarse, light, t_s)
         T_start = T_end = None
-        if a.motion_blur and pose_at is not None:
-            T_start, T_end = pose_at(-exposure.exposure_s / 2), pose_at(exposure.exposure_s / 2)
+        half_s = exposure.exposure_s / 2
+        if a.motion_blur and poses_at is not None:
+            T_start, T_end = poses_at((-half_s, half_s))
+        elif a.motion_blur and pose_at is not None:
+            T_start, T_end = pose_at(-half_s), pose_at(half_s)
         blur = self._blur_vectors(points, seen, T_start, T_end)
         albedo_dn = self._sample(ideal, blur)
         scale = np.float32(exposure.exposure_s / EXPOSURE_REF_S * exposure.gain)

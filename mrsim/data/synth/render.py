@@ -58,7 +58,7 @@ class Renderer:
         self._u, self._v = faces.u_xyz, faces.v_xyz
         self._u_grid = np.tile(np.arange(self.width, dtype=np.float32), (self.height, 1))
         self._v_grid = np.tile(np.arange(self.height, dtype=np.float32)[:, None], (1, self.width))
-        self._zeros_i32 = np.zeros((self.height, self.width), np.int32)
+        self._stamp = np.empty((self.height, self.width), np.int32)  # a face's index, to copy
         self._shape0 = np.array([m[0].shape for m in world.mips], dtype=np.float64)  # (F, 2)
         self._n_levels = np.array([len(m) for m in world.mips])
         fu, fv, cu, cv = camera.fu, camera.fv, camera.cu, camera.cv
@@ -202,8 +202,9 @@ class Renderer:
         cv2.copyTo(warped, sub, image[Y : Y + bh, X : X + bw])
         cv2.copyTo(iz[by : by + bh, bx : bx + bw], sub, zb[by : by + bh, bx : bx + bw])
         if owner is not None:
-            cv2.add(self._zeros_i32[:bh, :bw], face, dst=owner[Y : Y + bh, X : X + bw],
-                    mask=sub)
+            stamp = self._stamp[:bh, :bw]
+            stamp.fill(face)
+            cv2.copyTo(stamp, sub, owner[Y : Y + bh, X : X + bw])
 
 
 def _centroids(polygons) -> np.ndarray:

@@ -209,17 +209,18 @@ class SyntheticSequence(Sequence):
 
         if self._lighting is None:
             self._lighting = lighting_state(self.name, self.appearance)
-        pose_at = None
+        poses_at = None
         if t_ns is not None:
             T_C = self.camera(cam).T_B_C
             gt = self.ground_truth
 
-            def pose_at(dt_s: float) -> np.ndarray:
-                return gt.pose_at(int(t_ns + round(dt_s * 1e9)), clamp=True) @ T_C
+            def poses_at(dts_s) -> np.ndarray:  # the same poses as one pose_at call each
+                t = [int(t_ns + round(dt_s * 1e9)) for dt_s in dts_s]
+                return gt.poses_at(t, clamp=True) @ T_C
         stamp = int(t_ns) if t_ns is not None else int(noise_key) ^ (1 << 62)
         return self._renderer(cam).record(
             T_world_cam, self._lighting, t_s=None if t_ns is None else (t_ns - T0_NS) * 1e-9,
-            stamp=stamp, pose_at=pose_at)
+            stamp=stamp, poses_at=poses_at)
 
     def _renderer(self, cam: int):
         if not self.appearance.legacy:
