@@ -102,6 +102,8 @@ class HallCamera:
         self._cy = self.map_y[s // 2 :: s, s // 2 :: s]
         self._ci = np.clip(np.rint(self._cx).astype(np.int32), 0, canvas_w - 1)
         self._cj = np.clip(np.rint(self._cy).astype(np.int32), 0, canvas_h - 1)
+        self._coarse_flat = (self._cj.astype(np.intp) * canvas_w + self._ci).ravel()
+        self._normals32 = world.faces.normal_xyz.astype(np.float32)  # what the light uses
         self._K_inv = np.linalg.inv(self.canvas.K)
         rays = np.stack([self._cx, self._cy, np.ones_like(self._cx)], axis=-1) @ self._K_inv.T
         self._rays = rays.reshape(-1, 3)  # camera-frame rays (z = 1) of the coarse samples
@@ -121,16 +123,16 @@ class HallCamera:
 
     def _light(self, T_world_cam, inv_depth, ids, lighting: LightingState):
         """Coarse irradiance (h, w), world points (h*w, 3) and which samples saw a surface."""
-        iz = inv_depth[self._cj, self._ci].ravel()
+        iz = np.ascontiguousarray(inv_depth).ravel().take(self._coarse_flat)
         face = ids
         seen = (iz > 0) & (face >= 0)
         R, C = T_world_cam[:3, :3], T_world_cam[:3, 3]
         points = np.zeros((iz.size, 3), np.float64)
-        points[seen] = (self._rays[seen] / iz[seen, None]) @ R.T + C
+        seen_points = (self._rays[seen] / iz[seen, None]) @ R.T + C
+        points[seen] = seen_points
         light = np.full(iz.size, lighting.ambient, np.float32)
         if seen.any():
-            normals = self.world.faces.normal_xyz[face[seen]]
-            light[seen] = lighting.irradiance(points[seen], normals)
+            light[seen] = lighting.irradiance(seen_points, self._normals32[face[seen]])
         return light.reshape(self._cx.shape), points, seen
 
     def _expose(self, albedo_coarse, light, t_s: float | None) -> Exposure:

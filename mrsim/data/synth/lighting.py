@@ -53,13 +53,22 @@ class LightingState:
         if not on.any() or not len(p):
             return out
         lamps, power = self.lamps_xyz[on].astype(np.float32), self.intensity[on]
-        d = [lamps[None, :, k] - p[:, k, None] for k in range(3)]  # (N, L) towards each lamp
-        r2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2]
-        cos_surface = d[0] * n[:, 0, None] + d[1] * n[:, 1, None] + d[2] * n[:, 2, None]
+        # (N, L) towards each lamp, from contiguous coordinate columns; the same float32
+        # operations in the same order as one expression each, without the temporaries
+        d = [lamps[None, :, k] - np.ascontiguousarray(p[:, k])[:, None] for k in range(3)]
+        r2 = d[0] * d[0]
+        r2 += d[1] * d[1]
+        r2 += d[2] * d[2]
+        cos_surface = d[0] * n[:, 0, None]
+        cos_surface += d[1] * n[:, 1, None]
+        cos_surface += d[2] * n[:, 2, None]
         np.maximum(cos_surface, 0.0, out=cos_surface)
         # (n.d / r) * (d_z / r) / r^2, scaled so that 1 m straight below a lamp gets its power
-        cos_surface *= np.maximum(d[2], 0.0)
-        cos_surface /= r2 * r2 + np.float32(1e-6)
+        np.maximum(d[2], 0.0, out=d[2])
+        cos_surface *= d[2]
+        r2 *= r2
+        r2 += np.float32(1e-6)
+        cos_surface /= r2
         out += cos_surface @ power.astype(np.float32)
         return out
 
