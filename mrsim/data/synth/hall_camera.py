@@ -127,6 +127,10 @@ class HallCamera:
         face = ids
         seen = (iz > 0) & (face >= 0)
         R, C = T_world_cam[:3, :3], T_world_cam[:3, 3]
+        if seen.all():  # (the usual case) the same arithmetic without the masking
+            points = (self._rays / iz[:, None]) @ R.T + C
+            light = lighting.irradiance(points, self._normals32.take(face, axis=0))
+            return light.reshape(self._cx.shape), points, seen
         points = np.zeros((iz.size, 3), np.float64)
         seen_points = (self._rays[seen] / iz[seen, None]) @ R.T + C
         points[seen] = seen_points
@@ -153,8 +157,9 @@ class HallCamera:
             return out.reshape(*self._cx.shape, 2)
         K = self.canvas.K
         ends = []
+        seen_points = points if seen.all() else points[seen]
         for T in (T_start, T_end):
-            pc = (points[seen] - T[:3, 3]) @ T[:3, :3]
+            pc = (seen_points - T[:3, 3]) @ T[:3, :3]
             z = np.maximum(pc[:, 2], 1e-3)
             ends.append(np.stack([K[0, 0] * pc[:, 0] / z + K[0, 2],
                                   K[1, 1] * pc[:, 1] / z + K[1, 2]], axis=1))
@@ -208,7 +213,8 @@ class HallCamera:
         T = np.asarray(T_world_cam, np.float64)
         ideal, inv_depth, ids = self.renderer.render(T, face_ids=(self._ci, self._cj))
         light, points, seen = self._light(T, inv_depth, ids, lighting)
-        albedo_coarse = ideal[self._cj, self._ci].astype(np.float32) * np.float32(1 / 255)
+        albedo_coarse = ideal.ravel().take(self._coarse_flat).reshape(self._cx.shape).astype(
+            np.float32) * np.float32(1 / 255)
         exposure = self._expose(albedo_coarse, light, t_s)
         T_start = T_end = None
         half_s = exposure.exposure_s / 2

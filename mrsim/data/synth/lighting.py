@@ -53,15 +53,16 @@ class LightingState:
         if not on.any() or not len(p):
             return out
         lamps, power = self.lamps_xyz[on].astype(np.float32), self.intensity[on]
-        # (N, L) towards each lamp, from contiguous coordinate columns; the same float32
-        # operations in the same order as one expression each, without the temporaries
-        d = [lamps[None, :, k] - np.ascontiguousarray(p[:, k])[:, None] for k in range(3)]
+        # towards each lamp, laid out (L, N) so that numpy's inner loops run along the points
+        # (the same float32 operations in the same order as one (N, L) expression each)
+        pc, nc = np.ascontiguousarray(p.T), np.ascontiguousarray(n.T)  # (3, N)
+        d = [lamps[:, k, None] - pc[k] for k in range(3)]
         r2 = d[0] * d[0]
         r2 += d[1] * d[1]
         r2 += d[2] * d[2]
-        cos_surface = d[0] * n[:, 0, None]
-        cos_surface += d[1] * n[:, 1, None]
-        cos_surface += d[2] * n[:, 2, None]
+        cos_surface = d[0] * nc[0]
+        cos_surface += d[1] * nc[1]
+        cos_surface += d[2] * nc[2]
         np.maximum(cos_surface, 0.0, out=cos_surface)
         # (n.d / r) * (d_z / r) / r^2, scaled so that 1 m straight below a lamp gets its power
         np.maximum(d[2], 0.0, out=d[2])
@@ -69,6 +70,7 @@ class LightingState:
         r2 *= r2
         r2 += np.float32(1e-6)
         cos_surface /= r2
+        cos_surface = np.ascontiguousarray(cos_surface.T)  # (N, L): the sum over lamps as before
         out += cos_surface @ power.astype(np.float32)
         return out
 

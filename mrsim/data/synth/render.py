@@ -58,7 +58,10 @@ class Renderer:
         self._u, self._v = faces.u_xyz, faces.v_xyz
         self._u_grid = np.tile(np.arange(self.width, dtype=np.float32), (self.height, 1))
         self._v_grid = np.tile(np.arange(self.height, dtype=np.float32)[:, None], (1, self.width))
-        self._stamp = np.empty((self.height, self.width), np.int32)  # a face's index, to copy
+        # a face's index, to copy into the owner buffer (16 bits while they fit: less to copy)
+        self._no_face = 0xFFFF if len(world.faces) < 0xFFFF else -1
+        self._stamp = np.empty((self.height, self.width),
+                               np.uint16 if self._no_face == 0xFFFF else np.int32)
         self._shape0 = np.array([m[0].shape for m in world.mips], dtype=np.float64)  # (F, 2)
         self._n_levels = np.array([len(m) for m in world.mips])
         fu, fv, cu, cv = camera.fu, camera.fv, camera.cu, camera.cv
@@ -82,7 +85,8 @@ class Renderer:
         inv_depth = np.zeros((self.height, self.width), np.float32)
         # which face drew each pixel last (the nearest there): a face writes its index where it
         # writes its texture, so a pixel's entry is the face whose texture it shows
-        owner = None if face_ids is None else np.full((self.height, self.width), -1, np.int32)
+        owner = None if face_ids is None else np.full((self.height, self.width), self._no_face,
+                                                      self._stamp.dtype)
         faces, polygons, boxes = self._visible_faces(R_wc, C)
         if faces.size:
             maps, levels, planes = self._face_maps(faces, polygons, R_wc, C)
@@ -96,7 +100,9 @@ class Renderer:
         if face_ids is None:
             return image, inv_depth
         su, sv = (np.asarray(a, np.int32).ravel() for a in face_ids)
-        return image, inv_depth, owner[sv, su]
+        seen = owner[sv, su].astype(np.int32)
+        seen[seen == self._no_face] = -1
+        return image, inv_depth, seen
 
     # -- culling, clipping and per-face set-up -------------------------------------------------
 
