@@ -139,6 +139,7 @@ class Mesh:
         self.contacts: list[Contact] = []
         self.component_log: list[tuple[float, tuple[tuple[int, ...], ...]]] = []
         self.relay_log: list[tuple[float, str, int]] = []  # (t, relay, bytes) at routing
+        self.routes: list[tuple[MessageRecord, int, tuple[int, ...]]] = []  # (record, dst, path)
         self.no_route = 0
         self._listeners: list = []
         self._note(0.0)
@@ -217,6 +218,7 @@ class Mesh:
             return rec
         rec.t_sent_s = self.env.now
         rec.outcome = "in-flight"
+        self.routes.append((rec, dst, tuple(path)))
         for relay in path[1:-1]:
             self.relay_log.append((self.env.now, self.names[relay], len(data)))
         route = Route(self, [self.names[v] for v in path])

@@ -6,7 +6,10 @@ figures), and the files only a mesh has (written before ``summary.json``):
   long until every robot knew it;
 - ``mesh_contacts.csv``: who could talk to whom, when (``a,b,t_start_s,t_end_s``);
 - ``components.csv``: the connected components over time and who optimised each;
-- ``relayed.csv``: per relay node and second, the bytes routed through it.
+- ``relayed.csv``: per relay node and second, the bytes routed through it;
+- ``mesh_messages.csv``: per routed message, sender, receiver and the path it took
+  (``src,dst,kind,id,size_bytes,t_sent_s,t_delivered_s,path``; empty delivery time: lost), the
+  animation's input.
 """
 
 from __future__ import annotations
@@ -82,3 +85,8 @@ def write_decentral_files(out_dir: Path, sim) -> None:
         per[(relay, int(t))] = per.get((relay, int(t)), 0) + size
     atomic_write_text(out_dir / "relayed.csv", _csv_text(
         ["relay", "t_s", "bytes"], ([r, t, n] for (r, t), n in sorted(per.items()))))
+    atomic_write_text(out_dir / "mesh_messages.csv", _csv_text(
+        ["src", "dst", "kind", "id", "size_bytes", "t_sent_s", "t_delivered_s", "path"],
+        ([rec.robot, names[dst], rec.kind, rec.id, rec.size_bytes, _num(rec.t_sent_s),
+          _num(rec.t_delivered_s), " ".join(names[v] for v in path)]
+         for rec, dst, path in mesh.routes)))

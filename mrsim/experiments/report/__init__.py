@@ -42,6 +42,12 @@ def write_report(run_dir: str | Path, out: str | Path | None = None, *, animatio
             gif = write_animation(data, Path(tmp) / "run.gif", max_frames=max_frames)
             if gif is not None:
                 images["animation"] = (gif.read_bytes(), "image/gif")
+    if data.summary.extra.get("architecture") == "decentralised":
+        from mrsim.decentral.figures import write_mesh_figure
+
+        with tempfile.TemporaryDirectory(prefix="mrsim-report-") as tmp:
+            png = write_mesh_figure(run_dir, Path(tmp) / "mesh.png")
+            images["mesh"] = (png.read_bytes(), "image/png") if png is not None else None
     path = Path(out) if out else Path(run_dir) / "report.html"
     atomic_write_text(path, render(data.summary, images))
     return path

@@ -1,7 +1,9 @@
 """An animated GIF of a run: robots moving (top view), their messages flying to the server
 (keyframes as dots, global signatures as triangles, odometry as small points), corrections
 (diamonds) and requests (grey squares) flying back, lost messages, and loops as the server
-accepts them.
+accepts them. A decentralised run (its folder has the mesh files) has no server: the
+animation draws who can talk to whom, the components and the messages along their mesh paths
+instead (``mrsim.experiments.report.mesh_layer``).
 
 A message is drawn travelling from its sender to its receiver between sending and delivery;
 one faster than a frame is shown for one and a half frames, so that it stays visible.
@@ -27,6 +29,9 @@ KIND_MARKERS = {
     "keyframe": ("o", 14, "keyframe"), "global": ("^", 12, "global signature"),
     "odometry": (".", 10, "odometry"), "correction": ("D", 18, "correction"),
     "request": ("s", 16, "request"),
+    # a decentralised run's own kinds
+    "hello": (".", 8, "hello (gossip)"), "loop": ("*", 30, "verified loop"),
+    "relay": ("v", 12, "gossip forwarded"),
 }
 
 LOST_SHOWN_S = 1.5  # how long a lost message's cross stays on screen (simulation seconds)
@@ -80,19 +85,25 @@ def write_animation(data: RunData, path: str | Path, *, max_frames: int = 120, f
     from matplotlib.collections import LineCollection
     from PIL import Image
 
+    from mrsim.experiments.report.mesh_layer import MeshLayer, node_positions
+    from mrsim.experiments.report.mesh_timeline import load_mesh
+
     if data.keyframes is None or data.messages is None:
         return None
     paths = robot_paths(data)
     if not paths:
         return None
-    allxy = np.vstack([xy for _, xy in paths.values()])
+    mesh = load_mesh(data.run_dir)
+    radios = mesh.radios if mesh is not None else {}
+    allxy = np.vstack([xy for _, xy in paths.values()] + [p[:2] for p in radios.values()])
     lo, hi = allxy.min(axis=0), allxy.max(axis=0)
     span = max(float((hi - lo).max()), 1.0)
-    server_xy = np.array([hi[0] + 0.18 * span, hi[1] + 0.05 * span])
+    server_xy = (np.array([hi[0] + 0.18 * span, hi[1] + 0.05 * span]) if mesh is None
+                 else hi.copy())  # no server: the view ends at the nodes
     end_s = float(data.summary.sim_duration_s or max(t[-1] for t, _ in paths.values()))
     times = np.linspace(0.0, end_s, max(2, min(max_frames, int(end_s * fps) + 1)))
     frame_s = float(times[1] - times[0])
-    fl = flights(data, paths, server_xy, 1.5 * frame_s)
+    fl = flights(data, paths, server_xy, 1.5 * frame_s) if mesh is None else None
     loops = accepted_loops(data)
     colour = robot_colours(data.robots)
 
@@ -100,20 +111,26 @@ def write_animation(data: RunData, path: str | Path, *, max_frames: int = 120, f
     ylim = (lo[1] - 0.08 * span, max(hi[1], server_xy[1]) + 0.2 * span)
     aspect = (ylim[1] - ylim[0]) / (xlim[1] - xlim[0])
     size = (6.4, max(3.0, 5.6 * aspect + 1.0)) if aspect < 0.9 else (max(3.6, 5.2 / aspect + 1.4), 6.2)
+    if mesh is not None:  # room on the right for the per-node table
+        size = (size[0] + 2.6, size[1])
     fig, ax = plt.subplots(figsize=size, dpi=dpi)
     ax.set_xlim(*xlim)
     ax.set_ylim(*ylim)
     ax.set_aspect("equal", adjustable="box")
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
-    ax.plot(*server_xy, marker="s", markersize=12, color="0.15")
-    ax.annotate("server", server_xy, xytext=(0, 9), textcoords="offset points", ha="center")
+    if mesh is None:
+        ax.plot(*server_xy, marker="s", markersize=12, color="0.15")
+        ax.annotate("server", server_xy, xytext=(0, 9), textcoords="offset points",
+                    ha="center")
     trails, heads = {}, {}
     for robot in paths:
         trails[robot], = ax.plot([], [], color=colour[robot], linewidth=1.2, alpha=0.7)
         heads[robot], = ax.plot([], [], marker="o", markersize=8, color=colour[robot],
                                 linestyle="none", label=robot)
-    kinds_here = [k for k in KIND_MARKERS if k in set(fl["kind"])]
+    layer = (MeshLayer(ax, mesh, paths, colour, 1.5 * frame_s, KIND_MARKERS, LOST_SHOWN_S)
+             if mesh is not None else None)
+    kinds_here = [k for k in KIND_MARKERS if fl is not None and k in set(fl["kind"])]
     dots = {}
     for kind in kinds_here:
         marker, size_pt, label = KIND_MARKERS[kind]
@@ -123,7 +140,8 @@ def write_animation(data: RunData, path: str | Path, *, max_frames: int = 120, f
                                 label=None if kind in UPLINK_KINDS else label)
         if kind in UPLINK_KINDS:  # legend entry in a neutral colour
             ax.scatter([], [], s=size_pt, marker=marker, color="0.35", label=label)
-    lost = ax.scatter([], [], s=40, marker="x", color="#d62728", zorder=7, label="lost message")
+    lost = ax.scatter([], [], s=40, marker="x", color="#d62728", zorder=7,
+                      label="lost message" if layer is None else None)
     loop_lines = LineCollection([], zorder=5)
     ax.add_collection(loop_lines)
     clock = ax.text(0.02, 0.97, "", transform=ax.transAxes, va="top")
@@ -135,7 +153,8 @@ def write_animation(data: RunData, path: str | Path, *, max_frames: int = 120, f
     legend = fig.legend(loc="lower center", ncol=4, fontsize=8, frameon=False,
                         handletextpad=0.3, columnspacing=1.0)
     rows = -(-len(legend.get_texts()) // 4)
-    fig.tight_layout(rect=(0, (0.2 * rows + 0.08) / fig.get_figheight(), 1, 1))
+    fig.tight_layout(rect=(0, (0.2 * rows + 0.08) / fig.get_figheight(),
+                           1 if layer is None else 0.68, 1))
     empty = np.zeros((0, 2))
 
     def draw(i: int):
@@ -144,6 +163,14 @@ def write_animation(data: RunData, path: str | Path, *, max_frames: int = 120, f
             sel = p[0] <= t
             trails[robot].set_data(p[1][sel, 0], p[1][sel, 1])
             heads[robot].set_data(*position_at(p, t).T)
+        if layer is not None:
+            layer.draw(t, node_positions(paths, radios, position_at, t))
+            clock.set_text(f"t = {t:5.1f} s")
+        else:
+            draw_flights(t)
+        draw_loops(t)
+
+    def draw_flights(t: float):
         live = (fl["t0"] <= t) & (t < fl["t1"])
         frac = np.clip((t - fl["t0"]) / np.maximum(fl["t1"] - fl["t0"], 1e-9), 0, 1)[:, None]
         xy = fl["start"] + frac * (fl["end"] - fl["start"])
@@ -155,6 +182,11 @@ def write_animation(data: RunData, path: str | Path, *, max_frames: int = 120, f
                 art.set_color([colour[r] for r in fl["robot"][sel]])
         sel_lost = live & ~fl["delivered"]
         lost.set_offsets(fl["start"][sel_lost] if sel_lost.any() else empty)
+        delivered = int((fl["delivered"] & (fl["kind"] == "keyframe")
+                         & (fl["t_arrive"] <= t)).sum())
+        clock.set_text(f"t = {t:5.1f} s   keyframes delivered: {delivered}")
+
+    def draw_loops(t: float):
         if loops is not None:
             now = loops[loops["t_s"] <= t]
             loop_lines.set_segments([[(a, b), (c, d)] for a, b, c, d in
@@ -162,11 +194,9 @@ def write_animation(data: RunData, path: str | Path, *, max_frames: int = 120, f
             kinds = ["false" if not int(v) else k for k, v in zip(now["kind"], now["true_loop"])]
             loop_lines.set_color([LOOP_STYLES.get(k, LOOP_STYLES["intra"])[1] for k in kinds])
             loop_lines.set_linewidth([LOOP_STYLES.get(k, LOOP_STYLES["intra"])[2] for k in kinds])
-        delivered = int((fl["delivered"] & (fl["kind"] == "keyframe")
-                         & (fl["t_arrive"] <= t)).sum())
-        clock.set_text(f"t = {t:5.1f} s   keyframes delivered: {delivered}")
 
-    moving = [*trails.values(), loop_lines, *dots.values(), lost, *heads.values(), clock]
+    moving = [*trails.values(), loop_lines, *dots.values(), lost,
+              *(layer.artists if layer is not None else []), *heads.values(), clock]
     for artist in moving:
         artist.set_animated(True)
     canvas = fig.canvas

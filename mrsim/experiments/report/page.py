@@ -65,6 +65,47 @@ SECTIONS = {
 }
 
 
+# a decentralised run (no server): these texts replace the ones above, "mesh" is added
+DECENTRAL_SECTIONS = {
+    "trajectories": (
+        "Trajectories",
+        ("Top view. Left: each robot's odometry alone. Right: the team's final merged estimate "
+         "(every robot's keyframes and every loop any robot verified, one optimisation), all "
+         "robots under one alignment. Thin green lines are intra-robot loops, thick magenta "
+         "lines inter-robot loops; a red dashed line is an accepted loop between different "
+         "places."),
+    ),
+    "animation": (
+        "The run, animated",
+        ("No server: robots move along their ground truth; a dashed line joins two nodes while "
+         "they are in radio range (who can talk to whom, re-evaluated as they move), the ring "
+         "around a robot has the colour of the robot that optimises its connected component "
+         "(one colour per component; components merge and split), black triangles are static "
+         "relay radios. Messages travel from sender to receiver along the path the mesh routed "
+         "them, hop by hop through relays, in the sender's colour (dots: keyframes answering a "
+         "request; triangles: global signatures; small points: gossip hellos; stars: verified "
+         "loops; diamonds: the optimiser's results). The table beside it gives each node's "
+         "optimiser and the bytes it has relayed for others so far."),
+    ),
+    "links": (
+        "Links",
+        ("A mesh run has a link per ordered pair of nodes rather than an uplink per robot; "
+         "its traffic is in the animation's table and the mesh section below."),
+    ),
+    "latency": (
+        "Keyframe latency",
+        ("Global signatures: from a keyframe's creation to its first arrival at another robot "
+         "(gossip may send it on again). Keyframes: answers to a verifying robot's request."),
+    ),
+    "mesh": (
+        "The mesh over time",
+        ("Who could talk to whom (a bar while two nodes were in range), the connected components "
+         "(coloured by the robot that optimised each), the bytes routed through each relay per "
+         "second, and the error of where each robot believed its team was."),
+    ),
+}
+
+
 def data_uri(data: bytes, mime: str) -> str:
     return f"data:{mime};base64,{base64.b64encode(data).decode('ascii')}"
 
@@ -133,17 +174,25 @@ def meta_line(summary: RunSummary) -> str:
 def render(summary: RunSummary, images: Mapping[str, tuple[bytes, str] | None]) -> str:
     """The page: ``images`` maps a section name to ``(bytes, mime type)``, or None if missing."""
     title = f"mrsim run report — {summary.scenario or 'run'}"
+    decentral = summary.extra.get("architecture") == "decentralised"
+    sections = {**SECTIONS, **DECENTRAL_SECTIONS} if decentral else SECTIONS
+    intro = ("Robots replay their sequences, pick keyframes and exchange them with the robots "
+             "in radio range over a multi-hop mesh (no server): each robot detects and "
+             "verifies loops on what it holds, and in each connected component the lowest "
+             "robot id optimises the pose graph and sends the result to the others."
+             if decentral else
+             "Robots replay their sequences, pick keyframes and send them over "
+             "emulated links to a central server, which detects loops, optimises one pose "
+             "graph for all robots and sends corrections back.")
     parts = [
         "<!DOCTYPE html>", "<html lang='en'><head><meta charset='utf-8'>",
         f"<title>{html.escape(title)}</title><style>{CSS}</style></head><body>",
         f"<h1>{html.escape(title)}</h1>", f"<p class='meta'>{meta_line(summary)}</p>",
-        ("<p class='note'>Robots replay their sequences, pick keyframes and send them over "
-         "emulated links to a central server, which detects loops, optimises one pose graph for "
-         "all robots and sends corrections back. ATE is the root-mean-square distance between "
+        (f"<p class='note'>{intro} ATE is the root-mean-square distance between "
          "the estimate and the ground truth after a rigid alignment.</p>"),
         "<h2>Summary</h2>", summary_tables(summary),
     ]
-    for key, (heading, text) in SECTIONS.items():
+    for key, (heading, text) in sections.items():
         parts += [f"<h2>{html.escape(heading)}</h2>", f"<p>{html.escape(text)}</p>"]
         image = images.get(key)
         if image is None:
