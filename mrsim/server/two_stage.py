@@ -6,7 +6,13 @@ the best ``exchange.request_per_kind`` candidates of each kind (intra, inter) am
 ``server.top_k``, within the loop-closure budget, the server requests, on each
 robot's downlink, the full keyframes it does not hold yet: the query's own and the candidates'.
 When every keyframe a query needs has arrived (``KeyframeMessage`` answers), it is verified as a
-full keyframe would have been. A query still waiting ``exchange.request_timeout_s`` after its
+full keyframe would have been: against every one of its ``server.top_k`` candidates whose full
+keyframe the server holds, not only the ones it requested. A keyframe that arrives as another
+query's candidate (and has no query of its own waiting) is verified the same way against its own
+candidates the server holds: every full keyframe the server receives is matched once against
+its place-recognition candidates, as under ``full``, so a fetched keyframe serves every loop it
+can. (With a loop-closure budget, only the requested candidates are verified: the budget is
+charged per request.) A query still waiting ``exchange.request_timeout_s`` after its
 request is verified with what has arrived (its own keyframe is needed) and forgotten; a keyframe
 whose request went unanswered that long may be requested again by a later query. At most
 ``exchange.pending_per_pair`` queries of one robot pair wait at once: further candidates of the
@@ -56,6 +62,10 @@ class TwoStage:
         self._waiting: dict[tuple[int, int], list[Query]] = {}
         self._asked: dict[tuple[int, int], float] = {}  # key -> when it was last requested
         self._seq = 0
+        self._candidates: dict[tuple[int, int], tuple[list, float]] = {}  # key -> top-k, norm
+        self._own_waiting: set = set()  # keys whose own query waits for answers
+        self._matched: set = set()  # keys verified against their own candidates
+        self.free_verifications = 0  # of candidates held already (nothing requested for them)
         self.requests_sent = 0  # request messages
         self.keyframes_requested = 0  # keyframe ids in them
         self.answers = 0  # full keyframes received
@@ -71,6 +81,7 @@ class TwoStage:
         srv = self.server
         bow = BowVector(msg.word_ids, msg.weights)
         kf, candidates, norm = srv.admit(msg, bow, None)
+        self._candidates[(kf.robot, kf.kf_id)] = (candidates, norm)
         candidates = self._best_per_kind(kf.robot, candidates)
         candidates = [(key, s) for key, s in candidates if self._pair_free(kf.robot, key[0])]
         if srv.budget.limited:
@@ -86,6 +97,7 @@ class TwoStage:
         q.needs = {key for key in wanted if srv.state.keyframes[key].full is None}
         for key in q.needs:
             self._waiting.setdefault(key, []).append(q)
+        self._own_waiting.add(q.key)
         self._request(sorted(q.needs))
         srv.env.process(self._timer(q))
         return False
@@ -142,6 +154,8 @@ class TwoStage:
             q.needs.discard(key)
             if not q.needs and not q.done:
                 added = self._resolve(q) or added
+        if key not in self._own_waiting and not srv.budget.limited:
+            added = self._match(kf, None) or added
         return added
 
     def expire(self, timer: Timer) -> bool:
@@ -157,17 +171,34 @@ class TwoStage:
 
     def _resolve(self, q: Query) -> bool:
         q.done = True
+        self._own_waiting.discard(q.key)
         for pair in q.pairs:
             self._pending[pair] -= 1
-        srv = self.server
-        kf = srv.state.keyframes[q.key]
+        kf = self.server.state.keyframes[q.key]
         if kf.full is None:
             return False
-        return srv.verify_candidates(kf, q.candidates, q.norm, charge=False)
+        return self._match(kf, q)
+
+    def _match(self, kf, q: Query | None) -> bool:
+        """Verify a keyframe the server now holds in full against its candidates held (once):
+        all of them, or under a budget only its query's requested ones."""
+        key = (kf.robot, kf.kf_id)
+        if key in self._matched:
+            return False
+        self._matched.add(key)
+        srv = self.server
+        candidates, norm = self._candidates[key]
+        if srv.budget.limited:
+            candidates = q.candidates
+        asked = {k for k, _ in q.candidates} if q is not None else set()
+        self.free_verifications += sum(
+            1 for k, _ in candidates if k not in asked and srv.state.keyframes[k].full is not None)
+        return srv.verify_candidates(kf, candidates, norm, charge=False)
 
     def stats(self) -> dict:
         return {"requests_sent": self.requests_sent,
                 "keyframes_requested": self.keyframes_requested,
                 "answers_received": self.answers, "answers_unexpected": self.answers_unexpected,
                 "queries_expired": self.queries_expired,
+                "free_verification_candidates": self.free_verifications,
                 "candidates_skipped_pending": self.candidates_skipped_pending}

@@ -78,6 +78,11 @@ def test_full_sends_keyframes_two_stage_sends_globals_and_answers(runs):
         assert r_two["keyframes_delivered"] > 2 * r_full["keyframes_delivered"]
     ex = two["exchange"]
     assert ex["requests_sent"] > 0 and ex["answers_received"] > 0
+    # a full keyframe the server holds is matched against its held candidates, each pair once
+    with open(two["_out"] / "loops.csv") as f:
+        pairs = [(r["robot_a"], r["kf_a"], r["robot_b"], r["kf_b"]) for r in csv.DictReader(f)]
+    assert pairs and len(pairs) == len(set(pairs))
+    assert ex["free_verification_candidates"] >= 0
     assert sum(r["exchange"]["answers_sent"] for r in two["robots"]) >= ex["answers_received"]
 
 
