@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from mrsim.server import bow as bow_module
+from mrsim.server.bow import distances as bow_distances
 from mrsim.server import vocab_build
 from mrsim.server.bow import BowDatabase, BowVector, Vocabulary, VocabularyError, l1_score
 
@@ -63,7 +63,7 @@ def test_hamming_agrees_with_the_descriptors_package(n_a, n_b, n_bytes, seed):
     rng = np.random.default_rng(seed)
     a = rng.integers(0, 256, (n_a, n_bytes), dtype=np.uint8)
     b = rng.integers(0, 256, (n_b, n_bytes), dtype=np.uint8)
-    ours = bow_module._hamming(bow_module._to_u64(a), bow_module._to_u64(b))
+    ours = bow_distances.hamming(bow_distances.to_u64(a), bow_distances.to_u64(b))
     np.testing.assert_array_equal(ours, hamming_distances(a, b))
 
 
@@ -94,7 +94,7 @@ def test_binary_centres_are_k_majority(binary_vocab):
     vocab = Vocabulary.train(images, binary=True, branching=6, depth=1, rng=np.random.default_rng(1), max_iter=500)
     # converged k-majority: each centre is the bit majority of the rows nearest to it
     kids = [c for c in vocab.children[0] if c >= 0]
-    nearest = np.argmin(bow_module._hamming(bow_module._to_u64(x), bow_module._to_u64(vocab.centres[kids])), axis=1)
+    nearest = np.argmin(bow_distances.hamming(bow_distances.to_u64(x), bow_distances.to_u64(vocab.centres[kids])), axis=1)
     for i, c in enumerate(kids):
         bits = np.unpackbits(x[nearest == i], axis=1)
         np.testing.assert_array_equal(vocab.centres[c], np.packbits(2 * bits.sum(0) > len(bits)))
