@@ -101,10 +101,19 @@ def _check(a) -> int:
         CHECK_APPEARANCES, CHECK_SEQUENCES, frame_digest, spread_frames,
     )
 
+    if a.every < 0:
+        raise SystemExit(f"bench_render: --every must be a positive frame step, got {a.every}")
     wanted = None
     if a.against:
-        with open(a.against) as f:
-            wanted = json.load(f)
+        try:
+            with open(a.against) as f:
+                wanted = json.load(f)
+        except (OSError, ValueError) as e:
+            raise SystemExit(f"bench_render: --against {a.against}: cannot read digests "
+                             f"written by --record ({e.__class__.__name__}: {e})") from None
+        if not isinstance(wanted, dict):
+            raise SystemExit(f"bench_render: --against {a.against}: not a digest file written "
+                             "by --record")
     sequences = KNOWN_SEQUENCES if a.every else CHECK_SEQUENCES
     recorded, n_differ, n_frames = {}, 0, 0
     for appearance in CHECK_APPEARANCES:
