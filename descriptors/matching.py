@@ -102,14 +102,18 @@ def match(
 
 def _nearest_two(a: np.ndarray, b: np.ndarray, binary: bool, k: int = 2):
     """Nearest (and second nearest) row of ``b`` for every row of ``a``: OpenCV's brute-force
-    matcher (SIMD popcount / L2), the same result as ``argmin`` over :func:`distances`."""
+    kernel (SIMD popcount / L2), the same result as ``argmin`` over :func:`distances`.
+
+    ``cv2.batchDistance(..., K=k)`` is what ``cv2.BFMatcher.knnMatch`` runs for one train set
+    (same neighbours, same tie order, same distances), returned as arrays instead of a list of
+    ``DMatch`` objects that would cost more to convert than to compute.
+    """
     import cv2
 
-    matcher = cv2.BFMatcher(cv2.NORM_HAMMING if binary else cv2.NORM_L2)
     k = min(k, len(b))
-    knn = matcher.knnMatch(a, b, k=k)
-    idx = np.fromiter((m[0].trainIdx for m in knn), np.int64, len(knn))
-    best = np.fromiter((m[0].distance for m in knn), np.float64, len(knn))
-    second = (np.fromiter((m[1].distance for m in knn), np.float64, len(knn)) if k > 1
-              else np.full(len(knn), np.inf))
+    norm, dtype = (cv2.NORM_HAMMING, cv2.CV_32S) if binary else (cv2.NORM_L2, cv2.CV_32F)
+    dist, nidx = cv2.batchDistance(a, b, dtype, normType=norm, K=k, update=0, crosscheck=False)
+    idx = nidx[:, 0].astype(np.int64)
+    best = dist[:, 0].astype(np.float64)
+    second = dist[:, 1].astype(np.float64) if k > 1 else np.full(len(a), np.inf)
     return idx, best, second

@@ -191,14 +191,15 @@ class Server:
         t_data = kf.msg.t_ns * 1e-9
         added = False
         kinds_done: set[str] = set()
-        for key, score in candidates:
+        spec = self._speculate(kf, [self.state.keyframes[key] for key, _ in candidates])
+        for i, (key, score) in enumerate(candidates):
             cand = self.state.keyframes[key]
             kind = "intra" if cand.robot == r else "inter"
             if kind in kinds_done or cand.full is None:
                 continue
             if charge and not self.budget.take(r, cand.robot, self.env.now):
                 continue
-            res = self._verify(kf, cand)
+            res = spec.result(i, self.rng)
             accepted = bool(res.accepted)
             reason = "" if accepted else str(res.reason)
             T_cc = res.T_cand_query if accepted else None
@@ -230,16 +231,28 @@ class Server:
             lr.accepted = status == "active"
             lr.reason = "" if lr.accepted else f"pose graph: {status}"
 
-    def _verify(self, query: ServerKeyframe, cand: ServerKeyframe):
-        from mrsim.server.verify import KeyframeObs, verify_loop
+    def _speculate(self, query: ServerKeyframe, cands: list[ServerKeyframe]):
+        """The verifications of ``query`` against ``cands``, run ahead in threads where the
+        candidate has features (:mod:`mrsim.server.speculate`: same results as in sequence)."""
+        from mrsim.server.speculate import Speculation, default_workers, shared_pool
+        from mrsim.server.verify import KeyframeObs, match_candidate, solve_pnp
 
-        q, c = query.full, cand.full
-        return verify_loop(
-            KeyframeObs(q.keypoints_xy, q.descriptors, q.points3d_cam),
-            KeyframeObs(c.keypoints_xy, c.descriptors, c.points3d_cam),
-            self.K[query.robot], binary=self.binary, ratio=self.spec.ratio,
-            min_inliers=self.spec.min_inliers, reproj_px=self.spec.reproj_px, rng=self.rng,
-        )
+        items = [c if c.full is not None else None for c in cands]
+        q = query.full if any(c is not None for c in items) else None
+        q_obs = None if q is None else KeyframeObs(q.keypoints_xy, q.descriptors, q.points3d_cam)
+        K, spec = self.K[query.robot], self.spec
+
+        def match(cand: ServerKeyframe):
+            c = cand.full
+            return match_candidate(q_obs, KeyframeObs(c.keypoints_xy, c.descriptors, c.points3d_cam),
+                                   binary=self.binary, ratio=spec.ratio)
+
+        def solve(cand: ServerKeyframe, matches, order):
+            return solve_pnp(matches, order, K, min_inliers=spec.min_inliers,
+                             reproj_px=spec.reproj_px)
+
+        return Speculation(items, match, solve, self.rng, spec.min_inliers,
+                           shared_pool(default_workers()))
 
     def optimise_and_correct(self) -> None:
         self.graph.update()
@@ -270,3 +283,4 @@ class Server:
         for (r, k) in self.state.keyframes:
             out.setdefault(r, {})[k] = self.graph.pose(r, k)
         return out
+

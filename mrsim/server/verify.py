@@ -95,24 +95,71 @@ def verify_loop(
         min_inliers: fewest inliers, after refinement, for the loop to be accepted.
         reproj_px: RANSAC and final inlier threshold on the reprojection error.
         dist_coeffs: distortion of the query keypoints (OpenCV order); None for undistorted.
-    """
-    import cv2
 
+    The same as :func:`match_candidate`, then (with enough matches) ``rng.permutation`` of the
+    matches and :func:`solve_pnp`; callers that run those steps apart (in threads) get the same
+    result for the same permutation.
+    """
+    m = match_candidate(query, candidate, binary=binary, ratio=ratio, mutual=mutual)
+    order = draw_order(m, rng, min_inliers)
+    return solve_pnp(m, order, K, min_inliers=min_inliers, reproj_px=reproj_px,
+                     ransac_iterations=ransac_iterations, dist_coeffs=dist_coeffs)
+
+
+@dataclass(frozen=True, eq=False)
+class Matches:
+    """The 3D-2D correspondences of a query and a candidate (before RANSAC): ``object_pts``
+    (M, 3) candidate-camera points and ``image_pts`` (M, 2) query pixels, in match order."""
+
+    object_pts: np.ndarray
+    image_pts: np.ndarray
+
+    def __len__(self) -> int:
+        return int(self.object_pts.shape[0])
+
+
+def match_candidate(query: KeyframeObs, candidate: KeyframeObs, *, binary: bool,
+                    ratio: float | None = 0.8, mutual: bool = True) -> Matches:
+    """Match ``query``'s features to ``candidate``'s finite 3D features (no randomness)."""
     from descriptors.matching import match
 
-    min_inliers = max(int(min_inliers), 4)
     index = candidate.feature_of_point
     finite = np.all(np.isfinite(candidate.points3d_cam), axis=1)
     points3d = np.asarray(candidate.points3d_cam, dtype=np.float64)[finite]
     cand_desc = np.asarray(candidate.descriptors)[index[finite]]
     idx_q, idx_c, _ = match(query.descriptors, cand_desc, binary=binary, ratio=ratio, mutual=mutual)
-    n_matches = len(idx_q)
-    if n_matches < min_inliers:
+    return Matches(points3d[idx_c], np.asarray(query.keypoints_xy, dtype=np.float64)[idx_q])
+
+
+def draw_order(matches: Matches, rng: np.random.Generator, min_inliers: int) -> np.ndarray | None:
+    """The order RANSAC sees the matches in, drawn from ``rng``; None (and no draw) when there
+    are too few matches to verify."""
+    n = len(matches)
+    return rng.permutation(n) if n >= max(int(min_inliers), 4) else None
+
+
+def solve_pnp(
+    matches: Matches,
+    order: np.ndarray | None,
+    K: np.ndarray,
+    *,
+    min_inliers: int = 25,
+    reproj_px: float = 3.0,
+    ransac_iterations: int = 300,
+    dist_coeffs: np.ndarray | None = None,
+) -> LoopCandidateResult:
+    """PnP-RANSAC on ``matches`` seen in ``order`` (None: too few matches), LM refinement on
+    the inliers, and the acceptance test. Deterministic for given inputs (OpenCV's RANSAC seeds
+    its own generator on every call), so it may run in any thread."""
+    import cv2
+
+    min_inliers = max(int(min_inliers), 4)
+    n_matches = len(matches)
+    if order is None:
         return LoopCandidateResult(False, 0, n_matches, None, f"{n_matches} matches < {min_inliers}")
 
-    order = rng.permutation(n_matches)
-    object_pts = np.ascontiguousarray(points3d[idx_c[order]])
-    image_pts = np.ascontiguousarray(np.asarray(query.keypoints_xy, dtype=np.float64)[idx_q[order]])
+    object_pts = np.ascontiguousarray(matches.object_pts[order])
+    image_pts = np.ascontiguousarray(matches.image_pts[order])
     K = np.asarray(K, dtype=np.float64)
     dist = np.zeros(5) if dist_coeffs is None else np.asarray(dist_coeffs, dtype=np.float64)
     ok, rvec, tvec, inl = cv2.solvePnPRansac(
