@@ -23,6 +23,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Mapping
 
+from mrsim.config.keyframe_policies import KEYFRAME_POLICIES, default_policies
 from mrsim.config.schema import build, field_paths, set_dotted, to_dict
 from mrsim.decentral.spec import ARCHITECTURES, MeshSpec, check_mesh_names
 from mrsim.errors import ConfigError, did_you_mean
@@ -30,7 +31,6 @@ from mrsim.errors import ConfigError, did_you_mean
 SEND_POLICIES = ("fifo", "drop-oldest", "latest-only")
 EXCHANGE_STRATEGIES = ("full", "two-stage", "adaptive")
 COMPRESSIONS = ("none", "lossless", "quantised")
-KEYFRAME_POLICIES = ("rate", "motion", "parallax")
 
 ALIASES: dict[str, str] = {
     "link": "network.uplink",
@@ -106,8 +106,6 @@ class KeyframeSpec:
 
     def validate(self, where: str) -> None:
         if self.policy not in KEYFRAME_POLICIES:  # plugins (issue 17): names known at run time
-            from mrsim.robot.keyframes import default_policies
-
             default_policies().check(self.policy)
 
 

@@ -7,7 +7,8 @@ import pytest
 
 from mrsim.config.scenario import KeyframeSpec, load_scenario
 from mrsim.errors import ConfigError
-from mrsim.robot.keyframes import KeyframeInputs, PolicyRegistry, plugin_keyframes
+from mrsim.config.keyframe_policies import PolicyRegistry
+from mrsim.robot.keyframes import KeyframeInputs, plugin_keyframes
 from tests.mrsim.plugins_support import EXAMPLE, ROOT
 
 
