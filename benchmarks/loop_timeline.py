@@ -5,7 +5,9 @@ was made, and where each strategy's uplink bytes went.
 
 Per run (a folder with summary.json, loops.csv, keyframes.csv, messages.csv): verifications and
 accepted loops (intra / inter), the delay from the query keyframe being made to its loop being
-accepted (median, 90th percentile), when each robot pair first closed a loop, the uplink bytes
+accepted (median, 90th percentile), how many loops were accepted within 5 s of their keyframe
+(the ones that correct a robot's estimate while it is still there) and how long a robot went
+between two of them, when each robot pair first closed a loop, the uplink bytes
 per message kind and per robot, and under two-stage how long answers took from being handed
 to the uplink to reaching the server.
 """
@@ -20,6 +22,9 @@ import numpy as np
 import pandas as pd
 
 
+FRESH_S = 5.0  # a loop accepted within this long of its query keyframe corrects the robot now
+
+
 def timeline(run: Path) -> dict:
     summary = json.loads((run / "summary.json").read_text())
     loops = pd.read_csv(run / "loops.csv")
@@ -28,6 +33,12 @@ def timeline(run: Path) -> dict:
     acc = loops[loops.accepted == 1]
     made = np.array([kfs.get((r, k), np.nan) for r, k in zip(acc.robot_b, acc.kf_b)])
     delay = acc.t_s.to_numpy() - made
+    fresh = acc[delay < FRESH_S]
+    gaps = []
+    for robot in sorted(set(kfs.index.get_level_values(0))):
+        t = np.sort(fresh[(fresh.robot_a == robot) | (fresh.robot_b == robot)].t_s.to_numpy())
+        gaps.append(np.diff(t))
+    gaps = np.concatenate(gaps) if gaps else np.array([])
     first = {}
     for row in acc.itertuples():
         if row.kind == "inter":
@@ -44,6 +55,9 @@ def timeline(run: Path) -> dict:
            "accepted_inter": int((acc.kind == "inter").sum()),
            "delay_median_s": float(np.nanmedian(delay)) if len(delay) else None,
            "delay_p90_s": float(np.nanpercentile(delay, 90)) if len(delay) else None,
+           "fresh": len(fresh),
+           "fresh_gap_median_s": float(np.median(gaps)) if len(gaps) else None,
+           "fresh_gap_p90_s": float(np.percentile(gaps, 90)) if len(gaps) else None,
            "first_inter_s": first,
            "bytes_by_kind": {r["name"]: r["bytes_by_kind"] for r in summary["robots"]},
            "uplink_busy": {r["name"]: r["uplink_active_s"] / r["duration_s"]
@@ -68,6 +82,9 @@ def main(argv=None) -> int:
         print(f"  {t['verified']} verifications, {t['accepted']} loops accepted "
               f"({t['accepted_intra']} intra, {t['accepted_inter']} inter); keyframe made -> "
               f"loop accepted: median {t['delay_median_s']:.2f} s, 90 % {t['delay_p90_s']:.2f} s")
+        print(f"  {t['fresh']} loops accepted within {FRESH_S:.0f} s of their keyframe; per "
+              f"robot, time between two of those: median {t['fresh_gap_median_s']:.1f} s, "
+              f"90 % {t['fresh_gap_p90_s']:.1f} s")
         print("  first inter-robot loop per pair: " + ", ".join(
             f"{p} {s:.1f} s" for p, s in sorted(t["first_inter_s"].items())))
         for name, kinds in t["bytes_by_kind"].items():

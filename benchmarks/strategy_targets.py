@@ -141,10 +141,11 @@ def pareto_figure(rows, path: Path) -> None:
         ax.set_ylabel(f"{title} (m)")
         ax.set_title(title)
         ax.grid(True, alpha=0.3)
+    present = {r["strategy"] for r in rows} | {r["compression"] for r in rows}
     handles = [Line2D([], [], color=c, marker="o", linestyle="none", label=s)
-               for s, c in colours.items()]
+               for s, c in colours.items() if s in present]
     handles += [Line2D([], [], color="0.4", marker=m, linestyle="none", label=f"compression {c}")
-                for c, m in markers.items()]
+                for c, m in markers.items() if c in present]
     fig.legend(handles=handles, loc="lower center", ncol=6, frameon=False,
                title="one marker per run; identical runs overlap (adaptive = full where the "
                      "link never slows it)", title_fontsize=8)

@@ -159,3 +159,28 @@ def test_loop_closure_budget_caps_verifications_per_pair_and_period(runs):
         assert all(b - a >= 4.0 - 1e-9 for a, b in zip(times, times[1:])), times
     assert capped["exchange"]["verifications_refused_by_budget"] > 0
     assert len(verified) < free["loops_accepted"] + free["loops_rejected"]
+
+
+def test_the_study_scripts_read_runs(runs, tmp_path, capsys):
+    """benchmarks/loop_timeline.py and strategy_targets.py on the 6-s runs (figures from files)."""
+    sys.path.insert(0, str(ROOT / "benchmarks"))
+    try:
+        import loop_timeline
+        import strategy_targets
+    finally:
+        sys.path.pop(0)
+    two = runs["two-stage"]
+    t = loop_timeline.timeline(two["_out"])
+    with open(two["_out"] / "loops.csv") as f:
+        loops = list(csv.DictReader(f))
+    assert t["strategy"] == "two-stage" and t["verified"] == len(loops)
+    assert t["accepted"] == sum(r["accepted"] == "1" for r in loops)
+    assert t["answers"] == sum(m["kind"] == "keyframe" and m["outcome"] == "delivered"
+                               for m in _messages(two))
+    (tmp_path / "runs").mkdir()
+    for name in ("full", "two-stage"):
+        (tmp_path / "runs" / name).symlink_to(runs[name]["_out"])
+    assert strategy_targets.main([str(tmp_path), "--link", "64kbps,20ms",
+                                  "--figure", str(tmp_path / "p.png")]) == 0
+    out = capsys.readouterr().out
+    assert "two-stage" in out and (tmp_path / "p.png").stat().st_size > 10_000
