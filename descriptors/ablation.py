@@ -4,10 +4,13 @@ each loss of a set of base configs, every run evaluated on every evaluation set 
     python -m descriptors.ablation --config descriptors/configs/ablation/student64-basic.yaml \\
         --config descriptors/configs/ablation/student64-distill.yaml --seeds 11 12 13 \\
         --root /tmp/distill/ablation [--prepare-only] [--summary descriptors/ablation/summary.json]
+        [--summary-only]
 
 Runs are resumable: a run whose ``result.json`` exists is not trained again, and an interrupted
 training resumes from its checkpoint. All runs share one data cache (``ROOT/data``), so the
-arms see exactly the same patch pairs. ``--summary`` writes per-run rows and mean / std per arm.
+arms see exactly the same patch pairs. ``--summary`` writes per-run rows and mean / std per arm;
+``--summary-only`` writes it from the runs already finished (``result.json``), training nothing, and
+names the runs it lacks (an arm still training is summarised over the seeds it has).
 
 Configs with ``synthetic_world_pairs: N`` take their first N pairs from ``--world-pairs FILE.npz``
 (this package never imports mrsim; the file is made by ``python -m mrsim.data.synth.patch_pairs``);
@@ -19,6 +22,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -91,6 +95,21 @@ def run_one(cfg, root: Path, suite, log=print, world_pairs=None) -> dict:
     return row
 
 
+def finished_rows(bases, seeds, root: Path) -> tuple[list[dict], list[str]]:
+    """The result rows of the runs of ``bases`` x ``seeds`` that have finished, and the names of
+    those that have not."""
+    rows, missing = [], []
+    for cfg in bases:
+        for seed in seeds:
+            name = seeded(cfg, seed).name
+            out = root / name / "result.json"
+            if out.is_file():
+                rows.append(json.loads(out.read_text()))
+            else:
+                missing.append(name)
+    return rows, missing
+
+
 def prepare(cfg, root: Path, log=print, world_pairs=None) -> None:
     """Build the shared patch pairs (and the teacher's codes for a distill config) once."""
     import torch
@@ -158,11 +177,23 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--data-root", type=Path, default=default_data_root())
     parser.add_argument("--prepare-only", action="store_true")
     parser.add_argument("--summary", type=Path, help="write every run's row and the per-arm mean / std")
+    parser.add_argument("--summary-only", action="store_true",
+                        help="write --summary from the runs already finished; train nothing")
     parser.add_argument("--world-pairs", type=Path,
                         help="pairs for configs with synthetic_world_pairs > 0 (python -m mrsim.data.synth.patch_pairs)")
     ns = parser.parse_args(argv)
     torch.set_num_threads(1)
     bases = [load_train_config(p) for p in ns.config]
+    if ns.summary_only:
+        if ns.summary is None:
+            raise DescriptorError("--summary-only needs --summary FILE.json (where to write the summary)")
+        rows, missing = finished_rows(bases, ns.seeds, ns.root)
+        if not rows:
+            raise DescriptorError(f"--summary-only: no finished run under {ns.root} (no */result.json of these configs)")
+        if missing:
+            print(f"not finished (left out): {', '.join(missing)}", file=sys.stderr)
+        _summarise_to(ns.summary, rows)
+        return 0
     world_pairs = load_world_pairs(ns.world_pairs)
     for cfg in bases:
         prepare(cfg, ns.root, world_pairs=world_pairs)
@@ -171,16 +202,18 @@ def main(argv: list[str] | None = None) -> int:
     suite = Suite(ns.data_root)
     rows = [run_one(seeded(cfg, s), ns.root, suite, world_pairs=world_pairs) for cfg in bases for s in ns.seeds]
     if ns.summary:
-        arms = summarise(rows)
-        _write_json(ns.summary, {"runs": rows, "arms": arms})
-        print(markdown_table(arms))
+        _summarise_to(ns.summary, rows)
     return 0
+
+
+def _summarise_to(path: Path, rows: list[dict]) -> None:
+    arms = summarise(rows)
+    _write_json(path, {"runs": rows, "arms": arms})
+    print(markdown_table(arms))
 
 
 def cli(argv: list[str] | None = None) -> int:
     """``main`` with user errors (a bad config, a missing file) as one line and exit status 1."""
-    import sys
-
     try:
         return main(argv)
     except DescriptorError as exc:

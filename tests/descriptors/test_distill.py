@@ -1,6 +1,8 @@
 """Issue 12: teacher checks, converted real-data teachers, the training-data rule, real-frame
 matching and the ablation's bookkeeping."""
 
+import json
+
 import numpy as np
 import pytest
 
@@ -213,3 +215,22 @@ def test_ship_renames_a_run_and_keeps_the_old_weights_byte_for_byte(tmp_path):
     card = out.with_suffix(".md").read_text()
     assert card.startswith("# model\n") and "trained as `abl-run-s11`" in card
     assert "| graf_aligned_fpr95 | 12.500 |" in card and "Chosen by the ablation." in card
+
+
+def test_summary_only_reads_finished_runs_and_names_the_rest(tmp_path, capsys):
+    from descriptors.ablation import METRICS, cli
+
+    config = "descriptors/configs/ablation/student64-basic.yaml"
+    for seed in (11, 13):
+        (tmp_path / f"abl-basic-s{seed}").mkdir()
+        row = {"run": f"abl-basic-s{seed}", "seed": seed, **{k: float(seed) for k in METRICS}}
+        (tmp_path / f"abl-basic-s{seed}" / "result.json").write_text(json.dumps(row))
+    out = tmp_path / "summary.json"
+    args = ["--config", config, "--seeds", "11", "12", "13", "--root", str(tmp_path), "--summary-only"]
+    assert cli(args + ["--summary", str(out)]) == 0
+    arm = json.loads(out.read_text())["arms"]["abl-basic"]
+    assert arm["seeds"] == [11, 13] and arm["euroc_inliers"]["mean"] == 12.0
+    assert "not finished (left out): abl-basic-s12" in capsys.readouterr().err
+    assert cli(args) == 1 and "--summary-only needs --summary" in capsys.readouterr().err
+    assert cli(args[:-2] + [str(tmp_path / "none"), "--summary-only", "--summary", str(out)]) == 1
+    assert "no finished run under" in capsys.readouterr().err
