@@ -15,7 +15,6 @@ a wrong guess costs time, never a different answer.
 
 from __future__ import annotations
 
-import copy
 import os
 from collections.abc import Callable, Sequence
 from concurrent.futures import Future, ThreadPoolExecutor
@@ -49,6 +48,20 @@ def shared_pool(workers: int) -> ThreadPoolExecutor | None:
     return _POOL
 
 
+_GHOSTS: dict[type, np.random.Generator] = {}
+
+
+def _ghost(rng: np.random.Generator) -> np.random.Generator:
+    """A generator in ``rng``'s state, drawing apart from it (reused: a fresh bit generator
+    costs an entropy read, and only the server's thread speculates)."""
+    kind = type(rng.bit_generator)
+    ghost = _GHOSTS.get(kind)
+    if ghost is None:
+        ghost = _GHOSTS[kind] = np.random.Generator(kind(0))
+    ghost.bit_generator.state = rng.bit_generator.state
+    return ghost
+
+
 def _same(a: np.ndarray | None, b: np.ndarray | None) -> bool:
     if a is None or b is None:
         return a is None and b is None
@@ -74,7 +87,7 @@ class Speculation:
         if pool is None or not any(it is not None for it in self._items):
             return
         self._matches = [None if it is None else pool.submit(match, it) for it in self._items]
-        ghost = copy.deepcopy(rng)  # draws as the server's generator would if all are verified
+        ghost = _ghost(rng)  # draws as the server's generator would if all are verified
         for i, it in enumerate(self._items):
             if it is None:
                 continue
