@@ -7,9 +7,10 @@ Per run (a folder with summary.json, loops.csv, keyframes.csv, messages.csv): ve
 accepted loops (intra / inter), the delay from the query keyframe being made to its loop being
 accepted (median, 90th percentile), how many loops were accepted within 5 s of their keyframe
 (the ones that correct a robot's estimate while it is still there) and how long a robot went
-between two of them, when each robot pair first closed a loop, the uplink bytes
-per message kind and per robot, and under two-stage how long answers took from being handed
-to the uplink to reaching the server.
+between two of them, when each robot pair first closed a loop, the share of the uplink's rate
+each robot used (wire bytes over its active time), the uplink bytes per message kind and
+robot, and under two-stage how long answers took from being handed to the uplink to reaching
+the server.
 """
 
 from __future__ import annotations
@@ -20,6 +21,12 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+
+
+def _used(robot: dict, link) -> float | None:
+    """Share of the uplink's rate the robot's wire bytes used over its active time."""
+    rate = link.get("rate_bps") if isinstance(link, dict) else None
+    return robot["uplink_kbps"] * 1e3 / rate if rate else None
 
 
 FRESH_S = 5.0  # a loop accepted within this long of its query keyframe corrects the robot now
@@ -60,8 +67,7 @@ def timeline(run: Path) -> dict:
            "fresh_gap_p90_s": float(np.percentile(gaps, 90)) if len(gaps) else None,
            "first_inter_s": first,
            "bytes_by_kind": {r["name"]: r["bytes_by_kind"] for r in summary["robots"]},
-           "uplink_busy": {r["name"]: r["uplink_active_s"] / r["duration_s"]
-                           for r in summary["robots"]}}
+           "uplink_used": {r["name"]: _used(r, summary["link"]) for r in summary["robots"]}}
     if (msgs.kind == "request").any():
         ans = msgs[(msgs.kind == "keyframe") & (msgs.outcome == "delivered")]
         wire = (ans.t_delivered_s - ans.t_sent_s).to_numpy()
@@ -88,7 +94,9 @@ def main(argv=None) -> int:
         print("  first inter-robot loop per pair: " + ", ".join(
             f"{p} {s:.1f} s" for p, s in sorted(t["first_inter_s"].items())))
         for name, kinds in t["bytes_by_kind"].items():
-            print(f"  {name}: uplink active {t['uplink_busy'][name]:.2f} of the run; " +
+            used = t["uplink_used"][name]
+            share = f"uplink {100 * used:.0f} % used" if used is not None else "uplink unlimited"
+            print(f"  {name}: {share}; " +
                   ", ".join(f"{k} {v / 1e3:,.0f} kB" for k, v in kinds.items() if v))
         if "answers" in t:
             ex = t["exchange"]
