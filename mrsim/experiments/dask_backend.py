@@ -27,7 +27,7 @@ from dataclasses import replace
 from pathlib import Path
 
 from mrsim.errors import ConfigError, MrsimError
-from mrsim.experiments.executor import Lost, RunOutcome, RunTask, Runner, execute
+from mrsim.experiments.tasks import Lost, RunOutcome, RunTask, Runner, execute
 
 SCHEMES = ("tcp", "tls", "ucx", "ws", "wss", "inproc")  # distributed.comm's backends
 MAX_LOST = 3  # times Dask may lose one run (connection losses) before it counts as failed

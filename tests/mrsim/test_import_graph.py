@@ -115,11 +115,7 @@ def test_the_walker_finds_a_cycle_of_lazy_imports(tmp_path):
 
 # Cycles that existed when this test was written, each with what breaks it. Remove an entry
 # when its cycle is gone (the second test below insists); never add one.
-KNOWN_CYCLES = {
-    # run_sweep picks DaskBackend, which reuses the executor's task types and execute():
-    # those belong in a module both import
-    ("mrsim.experiments.dask_backend", "mrsim.experiments.executor"),
-}
+KNOWN_CYCLES: set[tuple[str, ...]] = set()
 
 
 def test_no_new_import_cycles(graph):
