@@ -29,22 +29,24 @@ class PreparedRobot:
     features: object
 
 
-def _open_sequences(sc: Scenario) -> list:
+def _open_sequences(sc: Scenario, sources=None) -> list:
     from mrsim.data.sources import open_robot_source
 
+    open_source = open_robot_source if sources is None else sources.sequence
     cache: dict[tuple, object] = {}
     out = []
     for r in sc.robots:
         key = (r.source, r.ground_truth, r.calibration, r.topics)
         if key not in cache:
-            cache[key] = open_robot_source(r, base_dir=sc.base_dir, seed=sc.data_seed,
-                                           appearance=sc.world.appearance)
+            cache[key] = open_source(r, base_dir=sc.base_dir, seed=sc.data_seed,
+                                     appearance=sc.world.appearance)
         out.append(cache[key])
     return out
 
 
-def prepare_robots(sc: Scenario, rngs) -> list[PreparedRobot]:
-    """Per robot: replayed frames, ground truth, causal odometry, keyframe choice, features."""
+def prepare_robots(sc: Scenario, rngs, sources=None) -> list[PreparedRobot]:
+    """Per robot: replayed frames, ground truth, causal odometry, keyframe choice, features
+    (sequences and stores from ``sources``, a :class:`mrsim.source_memo.SourceMemo`, if given)."""
     from mrsim.robot.features import FeatureStore
     from mrsim.robot.keyframes import check_rate, select_keyframes
     from mrsim.robot.odometry import OdometryModel, simulate_odometry
@@ -58,7 +60,7 @@ def prepare_robots(sc: Scenario, rngs) -> list[PreparedRobot]:
             for f in dataclasses.fields(model) if f.name != "tilt_tau_s"})
     stores: dict[int, FeatureStore] = {}
     prepared = []
-    for i, (r, seq) in enumerate(zip(sc.robots, _open_sequences(sc))):
+    for i, (r, seq) in enumerate(zip(sc.robots, _open_sequences(sc, sources))):
         check_rate(sc.keyframes, seq.cam0.rate_hz)
         frames = seq.frames_with_ground_truth()
         if len(frames) < 2:
@@ -73,7 +75,8 @@ def prepare_robots(sc: Scenario, rngs) -> list[PreparedRobot]:
         t_s = t_data * 1e-9
         T_odom = simulate_odometry(model, t_s, T_gt, rngs[i]["odometry"])
         if id(seq) not in stores:
-            stores[id(seq)] = FeatureStore(seq, sc.descriptor, sc.features)
+            stores[id(seq)] = (FeatureStore(seq, sc.descriptor, sc.features) if sources is None
+                               else sources.store(seq, sc.descriptor, sc.features))
         store = stores[id(seq)]
         kfs = select_keyframes(sc.keyframes, t_s, T_odom, store.camera.T_B_C, store.camera.K)
         prepared.append(PreparedRobot(r, i, seq, frames, t_s, T_gt, T_odom, kfs, store))
@@ -99,7 +102,7 @@ def spawn_rngs(seed: int, n_robots: int) -> tuple[list[dict], dict]:
 
 
 def run_scenario(sc: Scenario, out_dir: str | Path | None = None, *, quiet: bool = True,
-                 workers: int | None = None, feedback=None) -> RunResult:
+                 workers: int | None = None, feedback=None, sources=None) -> RunResult:
     """Run one scenario: replay the robots' data, simulate robots, links and server, evaluate.
 
     ``sc`` is a validated :class:`~mrsim.config.scenario.Scenario` (:func:`mrsim.load_scenario`).
@@ -107,7 +110,9 @@ def run_scenario(sc: Scenario, out_dir: str | Path | None = None, *, quiet: bool
     docs/ARCHITECTURE.md); a folder that cannot be one (below a regular file, say) is refused
     with a :class:`~mrsim.errors.ConfigError` before anything runs. ``workers``: processes for
     cold feature extraction (default: the CPU count); ``quiet``: no progress on stderr;
-    ``feedback``: a ``mrsim.feedback.Feedback`` for stage and progress lines (default none).
+    ``feedback``: a ``mrsim.feedback.Feedback`` for stage and progress lines (default none);
+    ``sources``: a :class:`mrsim.source_memo.SourceMemo` whose sequences and feature stores
+    later runs in this process reuse (a sweep worker's; default: opened for this run only).
 
     Returns a :class:`~mrsim.results.RunResult`: ``result.summary`` is the typed
     ``summary.json`` (``result.summary.to_dict()`` is the file), ``result.trajectories`` the
@@ -126,7 +131,7 @@ def run_scenario(sc: Scenario, out_dir: str | Path | None = None, *, quiet: bool
         check_out_dir(out_dir)  # a bad folder fails now, not after the simulation
     wall0 = time.perf_counter()
     robot_rngs, server_rngs = spawn_rngs(sc.seed, len(sc.robots))
-    prepared = prepare_robots(sc, robot_rngs)  # user errors in the sources surface here
+    prepared = prepare_robots(sc, robot_rngs, sources)  # user errors in the sources surface here
     n_kf = sum(len(p.keyframes) for p in prepared)
     fb.stage(f"{len(prepared)} robots ready ({', '.join(r.source for r in sc.robots)}): "
              f"{sum(len(p.frames) for p in prepared)} frames, {n_kf} keyframes")
