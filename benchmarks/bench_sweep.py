@@ -1,15 +1,20 @@
 """Sweep speed: what the machinery adds per run, a 100-run sweep of tiny.yaml, and Dask.
 
     python benchmarks/bench_sweep.py                 # machinery overhead only (no simulation)
-    python benchmarks/bench_sweep.py --real          # + 100 real runs of scenarios/tiny.yaml
+    python benchmarks/bench_sweep.py --real          # + 100 real runs of scenarios/tiny.yaml, warm
     python benchmarks/bench_sweep.py --real --runs 20 --workers 2
     python benchmarks/bench_sweep.py --scheduler     # runs per minute on Dask, 1 and 2 workers
     python benchmarks/bench_sweep.py --scheduler tcp://HEAD:8786   # on a running cluster
 
-Targets (issue 6): a 100-run sweep of tiny.yaml in <= 5 minutes on the 2-core machine; the sweep
-machinery adds <= 1 s per run. The overhead figure runs the full machinery (planning, process
-pool, stage folders, atomic commits, results.csv rewrites) around a runner that only writes a
-summary, so everything it measures is machinery.
+Targets: a 100-run sweep of tiny.yaml in <= 60 s wall with 2 workers, warm (issue 15; issue 6
+asked for <= 5 minutes); the sweep machinery adds <= 1 s per run. The overhead figure runs the
+full machinery (planning, process pool, stage folders, atomic commits, results.csv rewrites)
+around a runner that only writes a summary, so everything it measures is machinery. ``--real``
+first makes one run of each descriptor of the grid (untimed: it fills the frame and feature
+caches the timed sweep reads, as a warm sweep finds them), then times the whole sweep in a
+fresh results folder: planning, worker start-up and every run. Each line gives the wall time,
+the CPU time of this process and its workers, and the load average (other processes on the
+machine lengthen the wall time; measure quietly).
 
 ``--scheduler`` (issue 16) starts its own ``dask scheduler`` and ``dask worker --nworkers N
 --nthreads 1`` (N = 1, then 2) on this machine, or uses the given address as it is, and prints
@@ -22,6 +27,7 @@ from __future__ import annotations
 import argparse
 import io
 import os
+import resource
 import tempfile
 import time
 from pathlib import Path
@@ -48,27 +54,55 @@ def null_runner(scenario, out_dir: Path) -> dict:
             "ate_rmse_m_joint_online": 0.1, "wall_s": 0.0, "robots": robots}
 
 
-def bench(runs: int, workers: int, runner, label: str) -> None:
+def cpu_s() -> float:
+    """CPU seconds of this process and its waited-for children (the sweep's workers)."""
+    own, kids = (resource.getrusage(w) for w in (resource.RUSAGE_SELF, resource.RUSAGE_CHILDREN))
+    return own.ru_utime + own.ru_stime + kids.ru_utime + kids.ru_stime
+
+
+def warm_caches(workers: int | None = None, scheduler: str | None = None) -> None:
+    """One run per descriptor of the grid (what a warm sweep finds in the caches), untimed."""
+    from mrsim.experiments.executor import run_sweep
+    from mrsim.experiments.sweep import load_sweep, plan_sweep
+
+    with tempfile.TemporaryDirectory(prefix="bench-sweep-warm-") as tmp:
+        warm = Path(tmp) / "warm.yaml"
+        warm.write_text(f"name: warm\nbase: {ROOT / 'scenarios' / 'tiny.yaml'}\n"
+                        "axes:\n  descriptor: [brief256, orb256]\n")
+        run_sweep(plan_sweep(load_sweep(warm)), Path(tmp) / "out", workers=workers,
+                  scheduler=scheduler, progress=io.StringIO())
+
+
+def bench(runs: int, workers: int, runner, label: str, target_s: float | None = None) -> None:
     from mrsim.experiments.executor import run_sweep
     from mrsim.experiments.sweep import load_sweep, plan_sweep
 
     with tempfile.TemporaryDirectory(prefix="bench-sweep-") as tmp:
         sweep = Path(tmp) / "sweep.yaml"
         sweep.write_text(grid_yaml(ROOT / "scenarios" / "tiny.yaml", runs))
-        t0 = time.perf_counter()
+        cpu0, t0 = cpu_s(), time.perf_counter()
         plan = plan_sweep(load_sweep(sweep))
         plan_s = time.perf_counter() - t0
         report = run_sweep(plan, Path(tmp) / "out", workers=workers, runner=runner,
                            progress=io.StringIO())
-        total_s = time.perf_counter() - t0
+        total_s, total_cpu_s = time.perf_counter() - t0, cpu_s() - cpu0
         again_t0 = time.perf_counter()
         run_sweep(plan, Path(tmp) / "out", workers=workers, runner=runner, progress=io.StringIO())
         resume_s = time.perf_counter() - again_t0
     n = report.total
-    print(f"{label}: {n} runs, {workers} workers: {total_s:.1f} s total "
-          f"({total_s / n * 1000:.0f} ms per run wall, {total_s * workers / n * 1000:.0f} ms per "
-          f"run per worker), planning {plan_s:.2f} s, {len(report.failed)} failed; "
-          f"re-running the finished sweep: {resume_s:.2f} s")
+    verdict = ""
+    if target_s is not None:
+        verdict = (f"; target <= {target_s:.0f} s for 100 runs on 2 workers: "
+                   f"{'met' if total_s <= target_s else 'NOT met'}"
+                   if (n, workers) == (100, 2) else "; the target is for 100 runs on 2 workers")
+    print(f"{label}: {n} runs, {workers} workers: {total_s:.1f} s wall "
+          f"({total_s / n * 1000:.0f} ms per run, {total_s * workers / n * 1000:.0f} ms per run "
+          f"per worker), CPU {total_cpu_s:.1f} s ({total_cpu_s / n * 1000:.0f} ms per run), "
+          f"planning {plan_s:.2f} s, {len(report.failed)} failed; re-running the finished "
+          f"sweep: {resume_s:.2f} s; load average {os.getloadavg()[0]:.1f} on "
+          f"{os.cpu_count()} cores{verdict}")
+    for run_id, error in report.failed[:3]:
+        print(f"  failed {run_id}: {error}")
 
 
 def dask_throughput(address: str, runs: int, label: str) -> None:
@@ -89,11 +123,7 @@ def dask_throughput(address: str, runs: int, label: str) -> None:
         report = run_sweep(plan, Path(tmp) / "null", scheduler=address, runner=null_runner,
                            progress=io.StringIO())
         null_s = time.perf_counter() - t0
-        warm = Path(tmp) / "warm.yaml"
-        warm.write_text(f"name: warm\nbase: {ROOT / 'scenarios' / 'tiny.yaml'}\n"
-                        "axes:\n  descriptor: [brief256, orb256]\n")
-        run_sweep(plan_sweep(load_sweep(warm)), Path(tmp) / "warm", scheduler=address,
-                  progress=io.StringIO())
+        warm_caches(scheduler=address)
         t0 = time.perf_counter()
         real = run_sweep(plan, Path(tmp) / "real", scheduler=address, progress=io.StringIO())
         real_s = time.perf_counter() - t0
@@ -138,12 +168,14 @@ def main() -> None:
             dask_throughput(check_scheduler_address(args.scheduler), runs, args.scheduler)
         return
     runs = args.runs or 100
-    bench(runs, 1, null_runner, "machinery overhead (null runner)")
-    bench(runs, args.workers, null_runner, "machinery overhead (null runner)")
     if args.real:
         from mrsim.experiments.executor import scenario_runner
 
-        bench(runs, args.workers, scenario_runner, "tiny.yaml, real runs")
+        warm_caches(args.workers)
+        bench(runs, args.workers, scenario_runner, "tiny.yaml, real runs, warm caches",
+              target_s=60.0)
+    bench(runs, 1, null_runner, "machinery overhead (null runner)")
+    bench(runs, args.workers, null_runner, "machinery overhead (null runner)")
 
 
 if __name__ == "__main__":
