@@ -115,8 +115,10 @@ def unpack_arrays(blob: bytes, key: dict) -> dict[str, np.ndarray] | None:
     return _unpack(blob, key)[0]
 
 
-def _unpack(blob: bytes, key: dict) -> tuple[dict[str, np.ndarray] | None, str]:
-    """:func:`unpack_arrays`, and why an entry was refused ("" when it was not)."""
+def _unpack(blob: bytes, key: dict, key_text: str | None = None
+            ) -> tuple[dict[str, np.ndarray] | None, str]:
+    """:func:`unpack_arrays`, and why an entry was refused ("" when it was not); ``key_text``
+    is ``key``'s JSON when the caller has it already."""
     n_head = len(MAGIC) + _U32.size
     if len(blob) < n_head + _U32.size or not blob.startswith(MAGIC):
         return None, "truncated or not a cache entry"
@@ -128,7 +130,7 @@ def _unpack(blob: bytes, key: dict) -> tuple[dict[str, np.ndarray] | None, str]:
         header = json.loads(bytes(body[n_head:n_head + h_len]))
     except ValueError:
         return None, "unreadable header"
-    if header.get("key") != _key_text(key):
+    if header.get("key") != (_key_text(key) if key_text is None else key_text):
         return None, "holds another key"
     data = body[n_head + h_len:]
     out = {}
@@ -151,18 +153,22 @@ class ArrayCache:
         self.dir = (root or cache_root()) / namespace
 
     def path(self, key: dict) -> Path:
-        d = key_digest(key)
+        return self._path_of(_key_text(key))
+
+    def _path_of(self, key_text: str) -> Path:
+        d = hashlib.sha256(key_text.encode()).hexdigest()  # = key_digest(key)
         return self.dir / d[:2] / f"{d}{self.SUFFIX}"
 
     def get(self, key: dict) -> dict[str, np.ndarray] | None:
-        p = self.path(key)
+        text = _key_text(key)  # once: it names the file and is checked against its header
+        p = self._path_of(text)
         try:
             blob = p.read_bytes()
         except FileNotFoundError:
             return self._migrate(key, p.with_suffix(".npz"))
         except OSError:
             return None
-        arrays, why = _unpack(blob, key)
+        arrays, why = _unpack(blob, key, text)
         if arrays is None:
             report_corrupt(p, why)
         return arrays

@@ -151,6 +151,8 @@ def R_to_quat_xyzw(R: np.ndarray) -> np.ndarray:
     numerically safe formula (no scipy call: messages encode one pose each, thousands a run).
     """
     R = np.asarray(R, dtype=np.float64)
+    if R.shape == (3, 3) and np.isfinite(R).all():
+        return _one_R_to_quat_xyzw(R)
     m = R.reshape(-1, 3, 3)
     tr = m[:, 0, 0] + m[:, 1, 1] + m[:, 2, 2]
     diag = np.stack([m[:, 0, 0], m[:, 1, 1], m[:, 2, 2], tr], axis=1)
@@ -178,6 +180,32 @@ def R_to_quat_xyzw(R: np.ndarray) -> np.ndarray:
     q /= np.linalg.norm(q, axis=1, keepdims=True)
     q = np.where(q[:, 3:4] < 0.0, -q, q)
     return q.reshape(R.shape[:-2] + (4,))
+
+
+def _one_R_to_quat_xyzw(R: np.ndarray) -> np.ndarray:
+    """:func:`R_to_quat_xyzw` of one matrix in Python floats: the same operations in the same
+    order, so the same bits, at a tenth of the cost of the array path for one pose."""
+    m = R.tolist()
+    tr = m[0][0] + m[1][1] + m[2][2]
+    diag = [m[0][0], m[1][1], m[2][2], tr]
+    pick = diag.index(max(diag))  # the first largest, as np.argmax
+    q = [0.0] * 4
+    if pick < 3:
+        i = pick
+        j, k = (i + 1) % 3, (i + 2) % 3
+        s = 2.0 * math.sqrt(max(1.0 + m[i][i] - m[j][j] - m[k][k], 1e-300))
+        q[i] = 0.25 * s
+        q[j] = (m[j][i] + m[i][j]) / s
+        q[k] = (m[k][i] + m[i][k]) / s
+        q[3] = (m[k][j] - m[j][k]) / s
+    else:
+        s = 2.0 * math.sqrt(max(1.0 + tr, 1e-300))
+        q = [(m[2][1] - m[1][2]) / s, (m[0][2] - m[2][0]) / s, (m[1][0] - m[0][1]) / s, 0.25 * s]
+    norm = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
+    q = [v / norm for v in q]
+    if q[3] < 0.0:
+        q = [-v for v in q]
+    return np.array(q)
 
 
 def T_from_pose(positions_xyz: np.ndarray, quats_xyzw: np.ndarray) -> np.ndarray:

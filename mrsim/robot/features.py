@@ -170,6 +170,7 @@ class FeatureStore:
         self._cache = ArrayCache("features")
         self._tokens: list[str] | None = None
         self._weights = weights_token(descriptor_name)
+        self._identity: dict | None = None
 
     @property
     def descriptor(self):
@@ -183,7 +184,13 @@ class FeatureStore:
         return self._camera
 
     def identity(self) -> dict:
-        """What every frame's cache key shares: sequence, descriptor and settings."""
+        """What every frame's cache key shares: sequence, descriptor and settings (a fresh
+        dict; worked out once per store, since a warm run asks for it per keyframe)."""
+        if self._identity is None:
+            self._identity = self._make_identity()
+        return dict(self._identity)
+
+    def _make_identity(self) -> dict:
         key = {
             "v": FEATURES_VERSION, "seq": sequence_identity(self.sequence),
             "desc": self.descriptor_name,

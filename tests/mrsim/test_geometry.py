@@ -104,3 +104,18 @@ def test_interpolate_T_endpoints_midpoint_and_bounds():
         g.interpolate_T([0.0, 1.0], T, [1.5])
     with pytest.raises(ValueError, match="increasing"):
         g.interpolate_T([1.0, 0.0], T, [0.5])
+
+
+def test_one_matrix_gives_the_same_bits_as_the_array_path():
+    """The scalar path for one pose (the codec's) is the array path's arithmetic exactly."""
+    from scipy.spatial.transform import Rotation
+
+    rng = np.random.default_rng(5)
+    Rs = Rotation.random(3000, random_state=6).as_matrix()
+    Rs = np.concatenate([Rs, [np.eye(3), np.diag([1.0, -1, -1]), np.diag([-1.0, 1, -1]),
+                              np.diag([-1.0, -1, 1])],
+                         Rs[:500] + rng.normal(scale=1e-3, size=(500, 3, 3))])
+    stacked = g.R_to_quat_xyzw(Rs)
+    one = np.array([g.R_to_quat_xyzw(R) for R in Rs])
+    assert one.tobytes() == stacked.tobytes()
+    assert np.isnan(g.R_to_quat_xyzw(np.full((3, 3), np.nan))).all()  # not finite: array path

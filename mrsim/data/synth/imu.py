@@ -81,10 +81,15 @@ def synthesize_imu(truth: ImuTruth, rng: np.random.Generator, rate_hz: float = 2
     gyro = truth.gyro_rad_s + b_g + rng.normal(size=(n, 3)) * noise.gyro_noise_density * sqrt_rate
     accel = (truth.specific_force_m_s2 + b_a
              + rng.normal(size=(n, 3)) * noise.accel_noise_density * sqrt_rate)
-    imu = ImuData(
-        t_ns=truth.t_ns.copy(), gyro_rad_s=gyro, accel_m_s2=accel, T_B_S=np.eye(4),
+    return imu_data(truth.t_ns.copy(), gyro, accel, rate_hz, noise), b_g, b_a
+
+
+def imu_data(t_ns: np.ndarray, gyro_rad_s: np.ndarray, accel_m_s2: np.ndarray, rate_hz: float,
+             noise: ImuNoise = ImuNoise()) -> ImuData:
+    """The synthetic IMU's readings with its noise figures (the sensor frame is the body's)."""
+    return ImuData(
+        t_ns=t_ns, gyro_rad_s=gyro_rad_s, accel_m_s2=accel_m_s2, T_B_S=np.eye(4),
         gyro_noise_density=noise.gyro_noise_density, gyro_random_walk=noise.gyro_random_walk,
         accel_noise_density=noise.accel_noise_density, accel_random_walk=noise.accel_random_walk,
         rate_hz=rate_hz,
     )
-    return imu, b_g, b_a

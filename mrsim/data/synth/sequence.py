@@ -22,7 +22,7 @@ from mrsim.data.synth.appearance import (
     DEFAULT_APPEARANCE, EUROC_CAM0_DISTORTION, EUROC_CAM1_DISTORTION, Appearance, get_appearance,
 )
 from mrsim.data.synth.photometric import DEFAULT_PHOTOMETRIC, Photometric, PhotometricParams
-from mrsim.data.synth.trajectories import PLANS, SmoothFlight
+from mrsim.data.synth.trajectories import PLANS
 from mrsim.data.types import ImuData, PinholeCamera, Sequence, Trajectory
 from mrsim.errors import ConfigError, DatasetError, allowed_list, did_you_mean
 
@@ -283,16 +283,9 @@ def _save_unsaved(cache, memo: OrderedDict, unsaved: dict) -> None:
 
 def _flight_states(name: str, seed: int):
     """(t_ns, positions, R_world_body, velocities, ImuTruth) of a stand-in flight at 200 Hz."""
-    from mrsim.data.synth.imu import ImuTruth, specific_force
+    from mrsim.data.synth.flight_states import sample_flight
 
-    flight = SmoothFlight(PLANS[name], seed)
-    n = int(np.floor(flight.duration_s * IMU_RATE_HZ + 1e-9)) + 1
-    step_ns = 1_000_000_000 // IMU_RATE_HZ
-    t_ns = T0_NS + np.arange(n, dtype=np.int64) * step_ns
-    t_s = np.arange(n) * (step_ns * 1e-9)
-    R = flight.rotation(t_s)
-    truth = ImuTruth(t_ns, flight.body_rate(t_s), specific_force(R, flight.acceleration(t_s)))
-    return t_ns, flight.position(t_s), R, flight.velocity(t_s), truth
+    return sample_flight(name, seed, T0_NS, IMU_RATE_HZ)
 
 
 def _given_states(trajectory: Trajectory):
@@ -326,9 +319,8 @@ def make_sequence(name: str, seed: int = 0, duration_s: float | None = None,
     rendered along that trajectory and labelled ``name``. ``duration_s`` keeps only the first
     seconds (the same frames as the full sequence). ``appearance`` names how the hall looks
     (:data:`APPEARANCE_NAMES`; geometry is the same in all). Deterministic in ``seed``."""
-    from scipy.spatial.transform import Rotation
-
-    from mrsim.data.synth.imu import synthesize_imu
+    from mrsim.data.synth.flight_states import IMU_SEED_TAG, flight_arrays
+    from mrsim.data.synth.imu import imu_data, synthesize_imu
     from mrsim.data.synth.world import HALL_WORLD_VERSION, WORLD_VERSION
 
     look = get_appearance(appearance)
@@ -346,19 +338,24 @@ def make_sequence(name: str, seed: int = 0, duration_s: float | None = None,
     if duration_s is not None and not (np.isfinite(duration_s) and duration_s > 0):
         raise ConfigError(f"duration_s must be a positive number of seconds, got {duration_s!r}")
     if trajectory is None:
-        t_ns, p, R, vel, truth = _flight_states(name, seed)
+        f = flight_arrays(name, seed, T0_NS, IMU_RATE_HZ)
+        t_ns, quats = f["t_ns"], f["quats"]
+        imu = imu_data(t_ns.copy(), f["gyro"], f["accel"], IMU_RATE_HZ)
+        p, vel, b_g, b_a = f["positions"], f["velocities"], f["b_g"], f["b_a"]
         origin = f"synthetic:{name} (world {world}, seed {seed})"
     else:
+        from scipy.spatial.transform import Rotation
+
         t_ns, p, R, vel, truth = _given_states(trajectory)
         origin = (f"synthetic:{name} (world {world}, seed {seed}, "
                   f"trajectory {_trajectory_digest(trajectory)})")
-    rng = np.random.Generator(np.random.PCG64(np.random.SeedSequence([int(seed), 0x1AA])))
-    imu, b_g, b_a = synthesize_imu(truth, rng, rate_hz=IMU_RATE_HZ)
+        rng = np.random.Generator(np.random.PCG64(np.random.SeedSequence([seed, IMU_SEED_TAG])))
+        imu, b_g, b_a = synthesize_imu(truth, rng, rate_hz=IMU_RATE_HZ)
+        quats = Rotation.from_matrix(R).as_quat()
     keep = slice(None)
     if duration_s is not None:
         keep = slice(0, int(np.searchsorted(t_ns, t_ns[0] + round(duration_s * 1e9), "right")))
-    quats = Rotation.from_matrix(R[keep]).as_quat()
-    gt = Trajectory(t_ns[keep], p[keep], quats, velocities_m_s=vel[keep],
+    gt = Trajectory(t_ns[keep], p[keep], quats[keep], velocities_m_s=vel[keep],
                     gyro_bias_rad_s=b_g[keep], accel_bias_m_s2=b_a[keep])
     imu = ImuData(
         t_ns=imu.t_ns[keep], gyro_rad_s=imu.gyro_rad_s[keep], accel_m_s2=imu.accel_m_s2[keep],

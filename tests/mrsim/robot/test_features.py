@@ -35,3 +35,15 @@ def test_denser_corners_give_more_features_and_their_own_cache_entries(mh01):
     key = FeatureStore(mh01, "brief256", spec)._key(100)
     assert "min_distance_px" not in key  # entries cached before the setting existed still match
     assert FeatureStore(mh01, "brief256", dense)._key(100) == {**key, "min_distance_px": 3.0}
+
+
+def test_identity_is_worked_out_once_and_handed_out_fresh():
+    from mrsim.data.synth import make_sequence
+    from mrsim.robot.features import FeatureStore
+
+    store = FeatureStore(make_sequence("MH_01", seed=0, duration_s=1.0), "brief256", FeatureSpec())
+    first = store.identity()
+    first["desc"] = "changed by a caller"
+    assert store.identity()["desc"] == "brief256"
+    assert store._key(3) == {**store.identity(), "t_ns": int(store.sequence.frame_t_ns[3]),
+                             "pose": store._pose_token(3)}
