@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 import os
 import struct
 import zipfile
@@ -133,15 +134,31 @@ def _unpack(blob: bytes, key: dict, key_text: str | None = None
     if header.get("key") != (_key_text(key) if key_text is None else key_text):
         return None, "holds another key"
     data = body[n_head + h_len:]
+    private = not data.readonly  # a bytearray read for this call: its arrays need no copy
     out = {}
     for name, dtype, shape, offset in header["arrays"]:
         dt = np.dtype(dtype)
-        count = int(np.prod(shape, dtype=np.int64))
+        count = math.prod(shape)
         if offset + count * dt.itemsize > len(data):
             return None, "array data shorter than its header says"
-        # a private, writable copy: callers may modify what they get
-        out[name] = np.frombuffer(data, dtype=dt, count=count, offset=offset).reshape(tuple(shape)).copy()
+        a = np.frombuffer(data, dtype=dt, count=count, offset=offset).reshape(tuple(shape))
+        out[name] = a if private else a.copy()  # callers may modify what they get
     return out, ""
+
+
+def _read_private(path: Path) -> bytearray:
+    """A file's bytes in a buffer of their own (writable, so arrays need not be copied out)."""
+    with open(path, "rb", buffering=0) as f:
+        buf = bytearray(os.fstat(f.fileno()).st_size)
+        got = 0
+        with memoryview(buf) as view:
+            while got < len(buf):
+                n = f.readinto(view[got:])
+                if not n:  # shorter than it was a moment ago: fails verification
+                    break
+                got += n
+    del buf[got:]
+    return buf
 
 
 class ArrayCache:
@@ -157,13 +174,13 @@ class ArrayCache:
 
     def _path_of(self, key_text: str) -> Path:
         d = hashlib.sha256(key_text.encode()).hexdigest()  # = key_digest(key)
-        return self.dir / d[:2] / f"{d}{self.SUFFIX}"
+        return Path(os.path.join(self.dir, d[:2], d + self.SUFFIX))
 
     def get(self, key: dict) -> dict[str, np.ndarray] | None:
         text = _key_text(key)  # once: it names the file and is checked against its header
         p = self._path_of(text)
         try:
-            blob = p.read_bytes()
+            blob = _read_private(p)
         except FileNotFoundError:
             return self._migrate(key, p.with_suffix(".npz"))
         except OSError:

@@ -116,3 +116,14 @@ def test_a_half_written_temporary_file_is_never_read(tmp_path):
     p.parent.mkdir(parents=True)
     (p.parent / f".{p.name}.abcd.arr").write_bytes(blob[: len(blob) // 2])
     assert c.get(key) is None and not p.exists()
+
+
+def test_arrays_read_back_do_not_overlap(tmp_path):
+    """Arrays share the one buffer read for their entry (no copies), each its own bytes."""
+    c = ArrayCache("x", root=tmp_path)
+    c.put({"k": 3}, {"a": np.arange(5, dtype=np.int64), "b": np.arange(5, dtype=np.int64) + 10})
+    got = c.get({"k": 3})
+    got["a"][:] = -1
+    assert got["b"].tolist() == [10, 11, 12, 13, 14]
+    assert not np.shares_memory(got["a"], got["b"])
+    assert c.get({"k": 3})["a"].tolist() == [0, 1, 2, 3, 4]
