@@ -90,8 +90,12 @@ def file_token(path: str | os.PathLike) -> str:
         return hashlib.file_digest(f, "sha256").hexdigest()[:16]
 
 
-def _key_text(key: dict) -> str:
+def key_text(key: dict) -> str:
+    """The JSON text of a key that names its entry and is kept in it."""
     return json.dumps(key, sort_keys=True, default=str)
+
+
+_key_text = key_text
 
 
 def pack_arrays(key: dict, arrays: dict[str, np.ndarray]) -> bytes:
@@ -169,15 +173,18 @@ class ArrayCache:
     def __init__(self, namespace: str, root: Path | None = None):
         self.dir = (root or cache_root()) / namespace
 
-    def path(self, key: dict) -> Path:
-        return self._path_of(_key_text(key))
+    def path(self, key: dict, key_text: str | None = None) -> Path:
+        """Where ``key``'s entry lives (``key_text``: :func:`key_text` of it, if known)."""
+        return self._path_of(_key_text(key) if key_text is None else key_text)
 
     def _path_of(self, key_text: str) -> Path:
         d = hashlib.sha256(key_text.encode()).hexdigest()  # = key_digest(key)
         return Path(os.path.join(self.dir, d[:2], d + self.SUFFIX))
 
-    def get(self, key: dict) -> dict[str, np.ndarray] | None:
-        text = _key_text(key)  # once: it names the file and is checked against its header
+    def get(self, key: dict, key_text: str | None = None) -> dict[str, np.ndarray] | None:
+        """``key``'s arrays, or None (``key_text``: :func:`key_text` of ``key``, if known)."""
+        # worked out once: it names the file and is checked against the entry's header
+        text = _key_text(key) if key_text is None else key_text
         p = self._path_of(text)
         try:
             blob = _read_private(p)

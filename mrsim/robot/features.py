@@ -9,17 +9,21 @@ stereo matching on rectified cam0/cam1.
 
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass
 
 import numpy as np
 
-from mrsim.cache import ArrayCache, file_token
+from mrsim.cache import ArrayCache, file_token, key_text
 from mrsim.config.scenario import FeatureSpec
 from mrsim.data.types import Sequence
 
 FEATURES_VERSION = 1  # bump when extraction changes, so caches are not reused wrongly
 
 _DEFAULT_MIN_DISTANCE_PX = FeatureSpec().min_distance_px
+# placeholders of a frame's time and pose in a store's key template: no key holds them
+_T_MARK, _POSE_MARK = "\0t_ns\0", "\0pose\0"
+_T_MARK_TEXT, _POSE_MARK_TEXT = json.dumps(_T_MARK), json.dumps(_POSE_MARK)
 
 
 @dataclass(frozen=True, eq=False)
@@ -171,6 +175,7 @@ class FeatureStore:
         self._tokens: list[str] | None = None
         self._weights = weights_token(descriptor_name)
         self._identity: dict | None = None
+        self._template: str | None = None
 
     @property
     def descriptor(self):
@@ -214,9 +219,18 @@ class FeatureStore:
             self._tokens = _pose_tokens(self.sequence)
         return self._tokens[index]
 
+    def _key_text(self, index: int) -> str:
+        """``key_text(self._key(index))``, filled into a template made once per store (a warm
+        run looks up every keyframe, some twice)."""
+        if self._template is None:
+            self._template = key_text({**self.identity(), "t_ns": _T_MARK, "pose": _POSE_MARK})
+        return (self._template
+                .replace(_T_MARK_TEXT, str(int(self.sequence.frame_t_ns[index])), 1)
+                .replace(_POSE_MARK_TEXT, json.dumps(self._pose_token(index)), 1))
+
     def get(self, index: int) -> FrameFeatures:
         key = self._key(index)
-        hit = self._cache.get(key)
+        hit = self._cache.get(key, self._key_text(index))
         if hit is not None:
             return FrameFeatures(hit["kps"], hit["depth"], hit["desc"], int(hit["n_window"]))
         if self._descriptor is None:
@@ -229,7 +243,7 @@ class FeatureStore:
         return f
 
     def is_cached(self, index: int) -> bool:
-        return self._cache.path(self._key(index)).exists()
+        return self._cache.path(self._key(index), self._key_text(index)).exists()
 
 
 def noisy_points3d(f: FrameFeatures, K: np.ndarray, spec: FeatureSpec, rng: np.random.Generator,

@@ -47,3 +47,15 @@ def test_identity_is_worked_out_once_and_handed_out_fresh():
     assert store.identity()["desc"] == "brief256"
     assert store._key(3) == {**store.identity(), "t_ns": int(store.sequence.frame_t_ns[3]),
                              "pose": store._pose_token(3)}
+
+
+def test_the_key_template_gives_the_keys_own_text():
+    from mrsim.cache import key_text
+    from mrsim.data.synth import make_sequence
+    from mrsim.robot.features import FeatureStore
+
+    seq = make_sequence("MH_02", seed=1, duration_s=2.0)
+    for spec in (FeatureSpec(), FeatureSpec(window=90, extra=40, min_distance_px=5.0)):
+        store = FeatureStore(seq, "student64", spec)
+        for i in (0, 7, len(seq.frame_t_ns) - 1):
+            assert store._key_text(i) == key_text(store._key(i))
