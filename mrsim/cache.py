@@ -150,7 +150,7 @@ def _unpack(blob: bytes, key: dict, key_text: str | None = None
     return out, ""
 
 
-def _read_private(path: Path) -> bytearray:
+def _read_private(path: str | Path) -> bytearray:
     """A file's bytes in a buffer of their own (writable, so arrays need not be copied out)."""
     with open(path, "rb", buffering=0) as f:
         buf = bytearray(os.fstat(f.fileno()).st_size)
@@ -172,14 +172,15 @@ class ArrayCache:
 
     def __init__(self, namespace: str, root: Path | None = None):
         self.dir = (root or cache_root()) / namespace
+        self._dir_text = os.fspath(self.dir)
 
     def path(self, key: dict, key_text: str | None = None) -> Path:
         """Where ``key``'s entry lives (``key_text``: :func:`key_text` of it, if known)."""
-        return self._path_of(_key_text(key) if key_text is None else key_text)
+        return Path(self._path_of(_key_text(key) if key_text is None else key_text))
 
-    def _path_of(self, key_text: str) -> Path:
+    def _path_of(self, key_text: str) -> str:
         d = hashlib.sha256(key_text.encode()).hexdigest()  # = key_digest(key)
-        return Path(os.path.join(self.dir, d[:2], d + self.SUFFIX))
+        return os.path.join(self._dir_text, d[:2], d + self.SUFFIX)  # no Path: ~30 us each
 
     def get(self, key: dict, key_text: str | None = None) -> dict[str, np.ndarray] | None:
         """``key``'s arrays, or None (``key_text``: :func:`key_text` of ``key``, if known)."""
@@ -189,7 +190,7 @@ class ArrayCache:
         try:
             blob = _read_private(p)
         except FileNotFoundError:
-            return self._migrate(key, p.with_suffix(".npz"))
+            return self._migrate(key, Path(p).with_suffix(".npz"))
         except OSError:
             return None
         arrays, why = _unpack(blob, key, text)
