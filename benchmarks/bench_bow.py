@@ -52,7 +52,8 @@ def bench_transform(names: list[str], repeats: int) -> dict[str, np.ndarray]:
     return pools
 
 
-def bench_query(name: str, pool: np.ndarray, sizes: list[int], n_queries: int) -> None:
+def bench_query(name: str, pool: np.ndarray, sizes: list[int], n_queries: int,
+                min_score: float = 0.0, shortlist_postings: int | None = None) -> None:
     from mrsim.server.bow import BowDatabase, l1_score
     from mrsim.server.vocab_build import load_vocabulary
 
@@ -62,23 +63,32 @@ def bench_query(name: str, pool: np.ndarray, sizes: list[int], n_queries: int) -
     def entry():
         return vocab.transform(pool[rng.choice(len(pool), 650, replace=False)])
 
-    print(f"\nquery top-4, {name} vocabulary ({vocab.n_words} words), median of {n_queries} queries")
-    print(f"  {'entries':>8s} {'query ms':>9s} {'touched':>8s} {'postings':>9s} {'brute ms':>9s}")
-    db = BowDatabase()
+    mode = "exact" if shortlist_postings is None else f"shortlist {shortlist_postings} postings"
+    print(f"\nquery top-4 ({mode}, min_score {min_score}), {name} vocabulary ({vocab.n_words} words), "
+          f"median of {n_queries} queries; read: postings the query read (shortlist: "
+          f"lists + exact rescoring + buffer), scan: postings of every list, same: top-4 equal "
+          f"to the exact query's")
+    print(f"  {'entries':>8s} {'query ms':>9s} {'touched':>8s} {'read':>9s} {'scan':>9s} {'brute ms':>9s} {'same':>5s}")
+    db = BowDatabase(shortlist_postings=shortlist_postings)
+    exact = BowDatabase() if shortlist_postings is not None else db
     entries = []
     queries = [entry() for _ in range(n_queries)]
     for size in sizes:
         while len(db) < size:
             v = entry()
+            if exact is not db:
+                exact.add(len(db), v)
             db.add(len(db), v)
             entries.append(v)
-        times, touched, postings = [], [], []
+        times, touched, read, postings, same = [], [], [], [], []
         for q in queries:
             t0 = time.perf_counter()
-            db.query(q, 4)
+            got = db.query(q, 4, min_score=min_score)
             times.append(time.perf_counter() - t0)
-            touched.append(len(db.query(q, size)))
             postings.append(db.postings_read(q))
+            read.append(postings[-1] if db.last_postings is None else db.last_postings)
+            same.append(got == exact.query(q, 4, min_score=min_score))
+            touched.append(np.count_nonzero(db._scores(q)))
         sample = entries[: min(size, 500)]  # brute force, timed on 500 entries and scaled
         t0 = time.perf_counter()
         for v in sample:
@@ -86,7 +96,7 @@ def bench_query(name: str, pool: np.ndarray, sizes: list[int], n_queries: int) -
         brute_ms = (time.perf_counter() - t0) * 1e3 * size / len(sample)
         print(
             f"  {size:8d} {np.median(times) * 1e3:9.2f} {np.median(touched) / size:8.0%} "
-            f"{np.median(postings):9.0f} {brute_ms:9.1f}"
+            f"{np.median(read):9.0f} {np.median(postings):9.0f} {brute_ms:9.1f} {np.mean(same):5.0%}"
         )
 
 
@@ -95,10 +105,13 @@ def main() -> None:
     parser.add_argument("--sizes", default="100,1000,3000,10000")
     parser.add_argument("--queries", type=int, default=50)
     parser.add_argument("--repeats", type=int, default=20)
+    parser.add_argument("--min-score", type=float, default=0.0, help="the query's min_score")
+    parser.add_argument("--shortlist", type=int, default=None,
+                        help="bounded approximate query: postings of the rarest lists it reads")
     args = parser.parse_args()
     sizes = [int(s) for s in args.sizes.split(",")]
     pools = bench_transform(["brief256", "orb256", "sift128"], args.repeats)
-    bench_query("brief256", pools["brief256"], sizes, args.queries)
+    bench_query("brief256", pools["brief256"], sizes, args.queries, args.min_score, args.shortlist)
 
 
 if __name__ == "__main__":

@@ -3,11 +3,13 @@ score, touching only the postings of the query's words."""
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Callable, Hashable
 
 import numpy as np
 
 from mrsim.server.bow.ranking import best_first
+from mrsim.server.bow.shortlist import Shortlist
 from mrsim.server.bow.vector import BowVector
 
 
@@ -45,16 +47,24 @@ class BowDatabase:
     postings of its own words (plus the buffer), so neither loops in Python over words.
     """
 
-    def __init__(self, merge_postings: int = 50_000) -> None:
+    def __init__(self, merge_postings: int = 50_000, shortlist_postings: int | None = None) -> None:
         self._keys: list[Hashable] = []
         self._index_of: dict[Hashable, int] = {}
         self._merge_postings = int(merge_postings)
+        # None: exact (read every list of the query's words); a number: shortlist.py's budget
+        self.shortlist_postings = shortlist_postings
         self._ptr = np.zeros(1, dtype=np.int64)  # CSR row pointers, one row per word id
         self._entry = np.zeros(0, dtype=np.int32)  # 32-bit: memory traffic is a query's cost
         self._weight = np.zeros(0, dtype=np.float32)
         self._buf_word = _Growable(np.int32)
         self._buf_entry = _Growable(np.int32)
         self._buf_weight = _Growable(np.float32)
+        self._n_table = 0  # entries 0 .. n_table-1 sit in the table, the rest in the buffer
+        self._fwd_ptr = _Growable(np.int64)  # forward index: entry -> its words and weights
+        self._fwd_ptr.extend(np.zeros(1, dtype=np.int64))
+        self._fwd_word = _Growable(np.int32)
+        self._fwd_weight = _Growable(np.float32)
+        self.last_postings: int | None = 0  # postings a shortlist query read (benchmarks)
 
     def __len__(self) -> int:
         return len(self._keys)
@@ -72,6 +82,10 @@ class BowDatabase:
         self._buf_word.extend(bow.word_ids.astype(np.int32, copy=False))
         self._buf_entry.extend(np.full(n, entry, dtype=np.int32))
         self._buf_weight.extend(bow.weights.astype(np.float32))
+        if self.shortlist_postings is not None:  # only the shortlist reads the forward index
+            self._fwd_word.extend(bow.word_ids.astype(np.int32, copy=False))
+            self._fwd_weight.extend(bow.weights.astype(np.float32))
+            self._fwd_ptr.extend(np.array([self._fwd_word.size], dtype=np.int64))
         if self._buf_word.size >= self._merge_postings:
             self._merge()
 
@@ -104,6 +118,7 @@ class BowDatabase:
         entry[pos] = self._buf_entry.view()[order]
         weight[pos] = self._buf_weight.view()[order]
         self._ptr, self._entry, self._weight = ptr, entry, weight
+        self._n_table = len(self._keys)
         for b in (self._buf_word, self._buf_entry, self._buf_weight):
             b.clear()
 
@@ -140,6 +155,19 @@ class BowDatabase:
         in_table = int((self._ptr[w + 1] - self._ptr[w]).sum())
         return in_table + int(np.isin(self._buf_word.view(), q_words).sum())
 
+    def _buffer_scores(self, q_words: np.ndarray, q_weights: np.ndarray):
+        """Entries of the append buffer sharing a word with the query, and their scores."""
+        bw = self._buf_word.view()
+        if not len(bw):
+            return np.zeros(0, np.int64), np.zeros(0)
+        dense = np.zeros(max(int(q_words.max()), int(bw.max())) + 1, dtype=np.float32)
+        dense[q_words] = q_weights
+        contrib = np.minimum(self._buf_weight.view(), dense[bw])
+        total = np.bincount(self._buf_entry.view() - self._n_table, weights=contrib,
+                            minlength=len(self._keys) - self._n_table)
+        hit = np.flatnonzero(total)
+        return hit + self._n_table, total[hit]
+
     def query(
         self,
         bow: BowVector,
@@ -152,9 +180,16 @@ class BowDatabase:
 
         Only entries sharing at least one word with ``bow`` can score above 0. ``exclude(key)``
         drops entries (e.g. the robot's own recent keyframes); ties keep insertion order.
+        Exact (every posting list of the query's words is read) unless the database was made
+        with ``shortlist_postings`` (:mod:`.shortlist`: bounded work, approximate ranking,
+        exact scores).
         """
         if top_k <= 0 or not self._keys:
+            self.last_postings = 0
             return []
+        if self.shortlist_postings is not None:
+            return self._query_shortlist(bow, top_k, exclude, min_score)
+        self.last_postings = None  # every list of the query's words: see postings_read
         total = self._scores(bow)
         result: list[tuple[Hashable, float]] = []
         for i in best_first(total, min_score, top_k):
@@ -165,3 +200,30 @@ class BowDatabase:
             if len(result) == top_k:
                 break
         return result
+
+    def _query_shortlist(self, bow, top_k, exclude, min_score):
+        self.last_postings = 0
+        if not len(bow.word_ids):
+            return []
+        q_words = bow.word_ids.astype(np.int64)
+        q_weights = bow.weights.astype(np.float32)
+        buf_idx, buf_scores = self._buffer_scores(q_words, q_weights)
+        verdict: dict[int, bool] = {}
+
+        def admitted(i: int) -> bool:
+            if i not in verdict:
+                verdict[i] = exclude is None or not exclude(self._keys[i])
+            return verdict[i]
+
+        cand, scores = np.zeros(0, np.int64), np.zeros(0)
+        if self._n_table:
+            search = Shortlist(self, q_words, q_weights)
+            cand, scores = search.run(self.shortlist_postings, 4 * top_k + 16, admitted)
+            self.last_postings = search.postings
+        self.last_postings += self._buf_word.size
+        idx, scores = np.concatenate([cand, buf_idx]), np.concatenate([scores, buf_scores])
+        live = (scores > 0.0) & (scores >= min_score)
+        idx, scores = idx[live], scores[live]
+        ranked = ((int(idx[j]), float(scores[j])) for j in np.lexsort((idx, -scores)).tolist())
+        best = itertools.islice(((i, s) for i, s in ranked if admitted(i)), top_k)
+        return [(self._keys[i], s) for i, s in best]
