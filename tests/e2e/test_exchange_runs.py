@@ -82,7 +82,7 @@ def test_full_sends_keyframes_two_stage_sends_globals_and_answers(runs):
     with open(two["_out"] / "loops.csv") as f:
         pairs = [(r["robot_a"], r["kf_a"], r["robot_b"], r["kf_b"]) for r in csv.DictReader(f)]
     assert pairs and len(pairs) == len(set(pairs))
-    assert ex["free_verification_candidates"] >= 0
+    assert "free_verification_candidates" in ex  # reported (0 in 6 s: tests/mrsim/server)
     assert sum(r["exchange"]["answers_sent"] for r in two["robots"]) >= ex["answers_received"]
 
 
