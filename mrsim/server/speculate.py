@@ -10,15 +10,12 @@ the candidates exactly as before and asks :meth:`Speculation.result` for each on
 the permutation is drawn from the server's own generator, at the same point as ever, and the
 speculative result is used only when that permutation equals the one speculated (else the PnP
 runs again). Results and the generator's state are therefore the sequential ones, bit for bit;
-a wrong guess costs time, never a different answer. Planning (drawing each speculated
-permutation in candidate order) runs as the matches finish, in the pool's threads, so the
-server's thread never waits on a later candidate's match before candidate 0's PnP is queued.
+a wrong guess costs time, never a different answer.
 """
 
 from __future__ import annotations
 
 import os
-import threading
 from collections.abc import Callable, Sequence
 from concurrent.futures import Future, ThreadPoolExecutor
 
@@ -51,6 +48,20 @@ def shared_pool(workers: int) -> ThreadPoolExecutor | None:
     return _POOL
 
 
+_GHOSTS: dict[type, np.random.Generator] = {}
+
+
+def _ghost(rng: np.random.Generator) -> np.random.Generator:
+    """A generator in ``rng``'s state, drawing apart from it (reused: a fresh bit generator
+    costs an entropy read, and only the server's thread speculates)."""
+    kind = type(rng.bit_generator)
+    ghost = _GHOSTS.get(kind)
+    if ghost is None:
+        ghost = _GHOSTS[kind] = np.random.Generator(kind(0))
+    ghost.bit_generator.state = rng.bit_generator.state
+    return ghost
+
+
 def _same(a: np.ndarray | None, b: np.ndarray | None) -> bool:
     if a is None or b is None:
         return a is None and b is None
@@ -72,55 +83,20 @@ class Speculation:
         self._min_inliers = min_inliers
         self._matches: list[Future | None] = [None] * len(self._items)
         self._guess: list[tuple[np.ndarray | None, Future] | None] = [None] * len(self._items)
-        self._planned = [threading.Event() for _ in self._items]
         self.hits = self.misses = 0
-        self._todo = [i for i, it in enumerate(self._items) if it is not None]
-        if pool is None or not self._todo:
-            for ev in self._planned:
-                ev.set()
+        if pool is None or not any(it is not None for it in self._items):
             return
-        self._pool = pool
-        # the ghost draws as the server's generator would if all are verified; its own bit
-        # generator, since planning runs in the pool's threads, after this call returns
-        self._ghost = np.random.Generator(type(rng.bit_generator)(0))
-        self._ghost.bit_generator.state = rng.bit_generator.state
-        for ev, it in zip(self._planned, self._items):
+        self._matches = [None if it is None else pool.submit(match, it) for it in self._items]
+        ghost = _ghost(rng)  # draws as the server's generator would if all are verified
+        for i, it in enumerate(self._items):
             if it is None:
-                ev.set()
-        # ``lead`` matches run ahead; each finished match (in candidate order) draws its
-        # permutation and queues its PnP before the next match, so candidate 0's PnP starts as
-        # soon as its match is done, and nothing here waits on the pool
-        self._lead = max(1, getattr(pool, "_max_workers", 2))
-        for j in self._todo[: self._lead]:
-            self._matches[j] = pool.submit(match, self._items[j])
-        self._next = 0
-        self._chain()
-
-    def _chain(self) -> None:
-        """Plan candidates in order while their matches are done; then wait for the next one."""
-        while self._next < len(self._todo):
-            i = self._todo[self._next]
-            fut = self._matches[i]
-            if not fut.done():
-                fut.add_done_callback(lambda _f: self._chain())
-                return
-            self._next += 1
-            try:
-                order = draw_order(fut.result(), self._ghost, self._min_inliers)
-                self._guess[i] = (order, self._pool.submit(self._solve_fn, self._items[i],
-                                                           fut.result(), order))
-            except BaseException:  # noqa: BLE001 - result() runs it again in sequence
-                self._guess[i] = None
-            finally:
-                self._planned[i].set()
-            n = self._next - 1 + self._lead
-            if n < len(self._todo):
-                j = self._todo[n]
-                self._matches[j] = self._pool.submit(self._match_fn, self._items[j])
+                continue
+            m = self._matches[i].result()
+            order = draw_order(m, ghost, min_inliers)
+            self._guess[i] = (order, pool.submit(solve, it, m, order))
 
     def result(self, i: int, rng: np.random.Generator) -> LoopCandidateResult:
         """Verify item ``i`` now, drawing its permutation from ``rng`` (the server's)."""
-        self._planned[i].wait()
         fut = self._matches[i]
         m = fut.result() if fut is not None else self._match_fn(self._items[i])
         order = draw_order(m, rng, self._min_inliers)
