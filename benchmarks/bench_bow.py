@@ -3,7 +3,12 @@
 - transform: ms to turn one keyframe's ~650 descriptors into a BoW vector, per shipped
   vocabulary;
 - query: ms per database query (top 4) against databases of growing size, with how many
-  entries the inverted index touched, next to a brute-force scoring of every entry;
+  entries the inverted index touched, the postings the query read and those of every list of
+  its words (the exact query reads them all), next to a brute-force scoring of every entry;
+  ``--shortlist N`` times the bounded approximate query (``BowDatabase(shortlist_postings=N)``)
+  instead and says how often its top 4 equals the exact one (the entries here are random
+  resamplings with no true revisit: their top scores are near-ties, so this is a worst case,
+  not the loop recall; see the server runs for that);
 - PnP verification and pose-graph costs are not here (see the report of the server issue).
 
 Database entries are BoW vectors of 650 real descriptors resampled from 72 of the vocabulary's
@@ -12,6 +17,7 @@ training views (real word statistics, no rendering). The query reads the posting
 words) plus one pass over a dense score array; no sort over the database.
 
     python benchmarks/bench_bow.py [--sizes 100,1000,3000,10000] [--queries 50]
+        [--min-score 0.076] [--shortlist 20000]
 """
 
 from __future__ import annotations
