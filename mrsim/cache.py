@@ -146,7 +146,9 @@ def _unpack(blob: bytes, key: dict, key_text: str | None = None
         if offset + count * dt.itemsize > len(data):
             return None, "array data shorter than its header says"
         a = np.frombuffer(data, dtype=dt, count=count, offset=offset).reshape(tuple(shape))
-        out[name] = a if private else a.copy()  # callers may modify what they get
+        # callers may modify what they get; a view only where it is aligned (a misaligned
+        # array is slow in numpy and makes some extensions abort, e.g. rerun's Arrow export)
+        out[name] = a if private and a.flags.aligned else a.copy()
     return out, ""
 
 

@@ -127,3 +127,14 @@ def test_arrays_read_back_do_not_overlap(tmp_path):
     assert got["b"].tolist() == [10, 11, 12, 13, 14]
     assert not np.shares_memory(got["a"], got["b"])
     assert c.get({"k": 3})["a"].tolist() == [0, 1, 2, 3, 4]
+
+
+def test_arrays_read_back_are_aligned(tmp_path):
+    """Arrays after an odd-sized one start at odd offsets of the entry's buffer: they come back
+    aligned all the same (misaligned arrays make C extensions such as rerun's abort)."""
+    c = ArrayCache("x", root=tmp_path)
+    c.put({"k": 4}, {"a": np.arange(3, dtype=np.uint8), "b": np.arange(6.0).reshape(3, 2),
+                     "c": np.arange(5, dtype=np.float32)})
+    got = c.get({"k": 4})
+    assert all(v.flags.aligned for v in got.values())
+    assert got["b"].tolist() == [[0.0, 1.0], [2.0, 3.0], [4.0, 5.0]]
