@@ -128,7 +128,8 @@ def write_animation(data: RunData, path: str | Path, *, max_frames: int = 120, f
         trails[robot], = ax.plot([], [], color=colour[robot], linewidth=1.2, alpha=0.7)
         heads[robot], = ax.plot([], [], marker="o", markersize=8, color=colour[robot],
                                 linestyle="none", label=robot)
-    layer = (MeshLayer(ax, mesh, paths, colour, 1.5 * frame_s, KIND_MARKERS, LOST_SHOWN_S)
+    layer = (MeshLayer(ax, mesh, paths, colour, 1.5 * frame_s, KIND_MARKERS, LOST_SHOWN_S,
+                       lambda t: node_positions(paths, radios, position_at, t))
              if mesh is not None else None)
     kinds_here = [k for k in KIND_MARKERS if fl is not None and k in set(fl["kind"])]
     dots = {}

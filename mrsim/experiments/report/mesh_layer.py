@@ -6,7 +6,9 @@ calls it when the run folder has the mesh files):
   (robots in one component share a ring colour; components merge and split as robots move);
 - static relay radios as black triangles;
 - messages travelling along the path the mesh routed them (hop by hop through relays), from
-  sender to receiver, in the sender's colour;
+  sender to receiver, in the sender's colour, between where the nodes stood when it was sent
+  (a message is shown for at least a frame and a half, so that it stays visible: the nodes may
+  have moved on, or out of range, meanwhile);
 - a side table: per node, its component's optimiser and the bytes it has relayed for others.
 """
 
@@ -20,11 +22,14 @@ RING_SIZE = 190  # points^2: the ring around a robot (its head is 8 pt)
 EDGE_STYLE = {"color": "0.25", "linewidth": 2.4, "linestyle": (0, (2, 1.5))}
 
 
-def node_positions(paths, radios, position_at, t_s: float) -> dict[str, np.ndarray]:
-    """Every node's xy at ``t_s``: robots along their path, radios where they stand."""
-    xy = {robot: position_at(p, t_s)[0] for robot, p in paths.items()}
-    xy.update({name: np.asarray(p[:2], dtype=float) for name, p in radios.items()})
-    return xy
+def node_positions(paths, radios, position_at, t_s) -> dict[str, np.ndarray]:
+    """Every node's xy at ``t_s`` (a time: (2,) each; an array of n times: (n, 2) each):
+    robots along their path, radios where they stand."""
+    n = np.size(t_s)
+    xy = {robot: position_at(p, t_s) for robot, p in paths.items()}
+    xy.update({name: np.tile(np.asarray(p[:2], dtype=float), (n, 1))
+               for name, p in radios.items()})
+    return {k: v[0] for k, v in xy.items()} if np.ndim(t_s) == 0 else xy
 
 
 def along_path(points: list[np.ndarray], frac: float) -> np.ndarray:
@@ -41,7 +46,8 @@ class MeshLayer:
     """The mesh's animated artists on ``ax``; ``draw(t_s, xy)`` updates them for one frame."""
 
     def __init__(self, ax, mesh: MeshTimeline, robots, colour, min_flight_s: float,
-                 kind_markers: dict, lost_shown_s: float):
+                 kind_markers: dict, lost_shown_s: float, positions):
+        """``positions(t_array)``: node -> (n, 2) positions at those times."""
         from matplotlib.collections import LineCollection
 
         self.mesh = mesh
@@ -68,7 +74,9 @@ class MeshLayer:
         self.delivered = np.isfinite(t1)
         self.t1 = np.where(self.delivered, np.maximum(t1, self.t0 + min_flight_s),
                            self.t0 + lost_shown_s)
-        self.path = list(m["path"])
+        at_send = positions(self.t0)
+        self.points = [np.array([at_send[n][i] for n in path])
+                       for i, path in enumerate(m["path"])]
         self.sender = m["src"].astype(str).to_numpy()
         self.kind = m["kind"].astype(str).to_numpy()
         self.dots = {}
@@ -97,7 +105,7 @@ class MeshLayer:
         pos = np.zeros((len(live), 2))
         for j, i in enumerate(live):
             frac = (t_s - self.t0[i]) / max(self.t1[i] - self.t0[i], 1e-9)
-            pos[j] = along_path([xy[n] for n in self.path[i]], frac if self.delivered[i] else 0)
+            pos[j] = along_path(self.points[i], frac if self.delivered[i] else 0)
         flying = self.delivered[live]
         for kind, art in self.dots.items():
             sel = flying & (self.kind[live] == kind)
