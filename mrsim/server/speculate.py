@@ -29,6 +29,16 @@ SolveFn = Callable[[object, Matches, "np.ndarray | None"], LoopCandidateResult]
 _POOL: ThreadPoolExecutor | None = None
 
 
+def _forget_pool_in_child() -> None:
+    """A forked child (a sweep's process-pool worker) inherits the pool object but none of its
+    threads: work submitted to it would wait for ever. The child makes its own."""
+    global _POOL
+    _POOL = None
+
+
+os.register_at_fork(after_in_child=_forget_pool_in_child)
+
+
 def default_workers() -> int:
     """Threads for verification: the cores this process may use, at most 2 (top_k is small)."""
     try:
