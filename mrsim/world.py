@@ -67,7 +67,7 @@ def simulate(sc: Scenario, prepared, robot_rngs, server_rngs) -> SimOutcome:
     from mrsim.robot.sender import Outgoing, Sender
     from mrsim.server.bow_memo import BowMemo
     from mrsim.server.process import Server
-    from mrsim.server.vocab_build import load_vocabulary
+    from mrsim.server.bow.loading import load_vocabulary
 
     env = simpy.Environment()
     rec = Recorder()

@@ -61,7 +61,7 @@ def build_into(descriptor: str, out: Path | None = None, **overrides) -> str:
 def ensure_vocabulary(descriptor: str, *, build: bool, quiet: bool = False) -> None:
     """Before a run: the descriptor has a vocabulary (shipped or cached), or ``build`` makes
     one into the cache; else one VocabularyError naming the command that builds it."""
-    from mrsim.server.vocab_build import load_vocabulary, vocabulary_path
+    from mrsim.server.bow.loading import load_vocabulary, vocabulary_path
 
     if vocabulary_path(descriptor) is None:
         if not build:

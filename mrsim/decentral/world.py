@@ -123,7 +123,7 @@ def simulate(sc, prepared, robot_rngs, server_rngs) -> DecentralOutcome:
     from mrsim.messages import descriptor_code
     from mrsim.recorder import Recorder
     from mrsim.robot.process import robot_process
-    from mrsim.server.vocab_build import load_vocabulary
+    from mrsim.server.bow.loading import load_vocabulary
     from mrsim.world import _descriptor_info, make_loop_truth, robot_states
 
     env = simpy.Environment()

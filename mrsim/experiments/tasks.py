@@ -51,7 +51,7 @@ def scenario_assets(scenario: Any) -> dict:
     vocabulary and (CNN descriptors) its weights. A finished run is reused only while these
     are unchanged, so rebuilding a vocabulary or retraining a network re-runs its runs."""
     from mrsim.robot.features import weights_token
-    from mrsim.server.vocab_build import vocabulary_token
+    from mrsim.server.bow.loading import vocabulary_token
 
     name = scenario.descriptor
     return {"vocabulary": vocabulary_token(name), "weights": weights_token(name)}

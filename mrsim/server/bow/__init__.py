@@ -6,9 +6,11 @@ One job per module:
 - :mod:`.kmeans`: k-means++ and Lloyd iterations at one node of the tree;
 - :mod:`.vocabulary`: the :class:`Vocabulary` tree (training, descent, TF-IDF ``transform``);
 - :mod:`.fileformat`: the ``.npz`` vocabulary file (header, checksum, 8-bit float centres);
+- :mod:`.loading`: where a descriptor's vocabulary lives (shipped, else cached) and loading it;
 - :mod:`.vector`: :class:`BowVector` and DBoW2's L1 score ``s(v, w) = 1 - |v - w|_1 / 2``;
 - :mod:`.database`: :class:`BowDatabase`, the inverted index (word -> entries) a query reads;
-- :mod:`.ranking`: the best entries of a query's scores, first.
+- :mod:`.ranking`: the best entries of a query's scores, first;
+- :mod:`.shortlist`: an optional bounded query over the rarest words' postings (off by default).
 
 The names below are the package's API (``from mrsim.server.bow import ...``).
 """

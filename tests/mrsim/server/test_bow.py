@@ -9,6 +9,7 @@ from hypothesis import strategies as st
 
 from mrsim.server.bow import distances as bow_distances
 from mrsim.server import vocab_build
+from mrsim.server.bow import loading
 from mrsim.server.bow import BowDatabase, BowVector, Vocabulary, VocabularyError, l1_score
 
 
@@ -286,7 +287,7 @@ def _registered() -> list[str]:
 def test_every_descriptor_ships_a_vocabulary_that_fits_it(name):
     import descriptors
 
-    path = vocab_build.shipped_path(name)
+    path = loading.shipped_path(name)
     assert path.is_file(), f"no shipped vocabulary for {name}"
     assert path.stat().st_size < 2.5e6
     vocab = Vocabulary.load(path)
@@ -299,29 +300,29 @@ def test_every_descriptor_ships_a_vocabulary_that_fits_it(name):
 
 
 def test_missing_vocabulary_names_the_command(tmp_path, monkeypatch):
-    monkeypatch.setattr(vocab_build, "SHIPPED_DIR", tmp_path)
+    monkeypatch.setattr(loading, "SHIPPED_DIR", tmp_path)
     with pytest.raises(VocabularyError, match="mrsim vocab build --descriptor hardnet64"):
-        vocab_build.load_vocabulary("hardnet64")
+        loading.load_vocabulary("hardnet64")
 
 
 def test_vocabulary_of_another_descriptor_is_refused(tmp_path, monkeypatch):
-    orb = Vocabulary.load(vocab_build.shipped_path("orb256"))
-    monkeypatch.setattr(vocab_build, "SHIPPED_DIR", tmp_path)
+    orb = Vocabulary.load(loading.shipped_path("orb256"))
+    monkeypatch.setattr(loading, "SHIPPED_DIR", tmp_path)
     orb.save(tmp_path / "brief256.npz")
     with pytest.raises(VocabularyError, match="trained for descriptor 'orb256'"):
-        vocab_build.load_vocabulary("brief256")
+        loading.load_vocabulary("brief256")
 
 
 def test_cli_build_goes_to_the_cache_and_is_deterministic(tmp_path, monkeypatch, capsys):
     from mrsim.cli import main
 
-    monkeypatch.setattr(vocab_build, "SHIPPED_DIR", tmp_path / "none")
+    monkeypatch.setattr(loading, "SHIPPED_DIR", tmp_path / "none")
     args = ["vocab", "build", "--descriptor", "brief256", "--views-per-image", "1", "--depth", "2"]
     assert main(args) == 0
     assert "wrote" in capsys.readouterr().out
-    cached = vocab_build.cache_path("brief256")
+    cached = loading.cache_path("brief256")
     assert cached.is_file()
-    vocab = vocab_build.load_vocabulary("brief256")  # found in the cache
+    vocab = loading.load_vocabulary("brief256")  # found in the cache
     assert vocab.info["settings"]["depth"] == 2 and vocab.n_words <= 100
     first = cached.read_bytes()
     assert main(args + ["--out", str(tmp_path / "again.npz")]) == 0
@@ -371,7 +372,7 @@ def test_recognises_real_scenes_across_viewpoints(shared_data, name, graf_views)
         scale = 752 / max(img.shape)
         return cv2.resize(img, None, fx=scale, fy=scale, interpolation=cv2.INTER_AREA) if scale < 1 else img
 
-    vocab = vocab_build.load_vocabulary(name)
+    vocab = loading.load_vocabulary(name)
     extractor = descriptors.default_registry().make(name)
 
     def bow(img):
