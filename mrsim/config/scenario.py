@@ -156,6 +156,11 @@ class ServerSpec:
                                 "pair; 0: no budget")
     verify_budget_period_s: float = _f(10.0, gt=0.0, hash_omit_default=True,
                                        doc="the budget's sliding window, server time")
+    bow_shortlist_postings: int = _f(0, min=0, hash_omit_default=True,
+                                     doc="0: exact place recognition (every posting of the "
+                                         "query's words); N: read at most about N postings of "
+                                         "the rarest words, then rescore exactly (bounded work "
+                                         "per query for large teams; may miss candidates)")
 
 
 @dataclass(frozen=True)

@@ -69,7 +69,7 @@ class Server:
         self.binary = binary
         self.code = descriptor_code
         self.vocab = vocabulary
-        self.db = BowDatabase()
+        self.db = BowDatabase(shortlist_postings=spec.bow_shortlist_postings or None)
         self.graph = MultiRobotPoseGraph(
             robust_kernel=spec.robust_kernel, optimizer=spec.optimizer,
             outlier_rejection=spec.outlier_rejection, isam2_extra_updates=1,

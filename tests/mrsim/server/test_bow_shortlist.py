@@ -52,3 +52,30 @@ def test_shortlist_reads_a_bounded_number_of_postings():
     assert short.last_postings <= 2000 + 28 * 200 + 5000 < exact.postings_read(q)
     scores = dict(exact.query(q, 3000))
     assert all(s == scores[k] for k, s in got)  # the scores it reports are the scan's, bit for bit
+
+
+def test_the_server_field_reaches_the_database_and_leaves_run_ids_alone(monkeypatch, tmp_path):
+    """``server.bow_shortlist_postings`` (0: exact) is what the server's database reads with; at
+    its default it is left out of the config hash, so every stored run keeps its id."""
+    from pathlib import Path
+
+    import mrsim
+    from mrsim.server import bow
+
+    tiny = Path(__file__).resolve().parents[3] / "scenarios" / "tiny.yaml"
+    exact = mrsim.load_scenario(tiny)
+    short = mrsim.load_scenario(tiny, overrides={"server.bow_shortlist_postings": 500})
+    assert exact.server.bow_shortlist_postings == 0 and short.server.bow_shortlist_postings == 500
+    assert exact.config_hash() == mrsim.load_scenario(tiny, overrides={
+        "server.bow_shortlist_postings": 0}).config_hash() != short.config_hash()
+    made = []
+
+    class Recording(bow.BowDatabase):
+        def __init__(self, *args, **kwargs):
+            super().__init__(*args, **kwargs)
+            made.append(self.shortlist_postings)
+
+    monkeypatch.setattr(bow, "BowDatabase", Recording)
+    result = mrsim.run_scenario(short, tmp_path / "run")
+    assert made == [500]
+    assert result.summary.loops_accepted > 0
