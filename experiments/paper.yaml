@@ -14,7 +14,6 @@ name: paper
 description: the paper's RMSE and bandwidth tables (SR MH1-3, MR MH1-3)
 base: ../scenarios/mh123.yaml
 set:
-  world.appearance: easy  # the world the committed results were made in (before the calibrated world)
   link: unlimited
   downlink: unlimited
 runs:
