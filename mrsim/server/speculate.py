@@ -16,6 +16,7 @@ a wrong guess costs time, never a different answer.
 from __future__ import annotations
 
 import os
+import threading
 from collections.abc import Callable, Sequence
 from concurrent.futures import Future, ThreadPoolExecutor
 
@@ -58,16 +59,17 @@ def shared_pool(workers: int) -> ThreadPoolExecutor | None:
     return _POOL
 
 
-_GHOSTS: dict[type, np.random.Generator] = {}
+_GHOSTS = threading.local()  # per thread: servers of an in-process sweep run in several threads
 
 
 def _ghost(rng: np.random.Generator) -> np.random.Generator:
     """A generator in ``rng``'s state, drawing apart from it (reused: a fresh bit generator
-    costs an entropy read, and only the server's thread speculates)."""
+    costs an entropy read; one per thread, as each server speculates in its own thread)."""
     kind = type(rng.bit_generator)
-    ghost = _GHOSTS.get(kind)
+    ghosts = _GHOSTS.__dict__.setdefault("by_kind", {})
+    ghost = ghosts.get(kind)
     if ghost is None:
-        ghost = _GHOSTS[kind] = np.random.Generator(kind(0))
+        ghost = ghosts[kind] = np.random.Generator(kind(0))
     ghost.bit_generator.state = rng.bit_generator.state
     return ghost
 

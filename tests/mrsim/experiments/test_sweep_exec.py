@@ -294,10 +294,14 @@ def test_plain_progress_lines_show_done_total_failures_and_eta(tmp_path):
     assert any("FAILED" in line and "seed=13" in line for line in lines)
 
 
-def test_dask_cluster_runs_the_sweep_and_ships_files_back(tmp_path):
+@pytest.mark.parametrize("processes", [False, pytest.param(True, marks=pytest.mark.slow)],
+                         ids=["threads", "worker-processes"])
+def test_dask_cluster_runs_the_sweep_and_ships_files_back(tmp_path, processes):
+    """In-process threads, or worker processes of their own (the task and its runner travel
+    pickled): the same sweep, its files shipped back."""
     distributed = pytest.importorskip("distributed")
-    with distributed.LocalCluster(n_workers=1, threads_per_worker=2, processes=False,
-                                  dashboard_address=None) as cluster:
+    with distributed.LocalCluster(n_workers=1 + processes, threads_per_worker=2 - processes,
+                                  processes=processes, dashboard_address=None) as cluster:
         plan = _plan(tmp_path, GRID.replace("[1, 2]", "[1, 13]"))
         report = _run(plan, tmp_path / "out", scheduler=cluster.scheduler_address)
     assert report.finished == 6 and len(report.failed) == 6
@@ -339,15 +343,3 @@ def test_a_terminal_gets_a_progress_bar(tmp_path):
     text = stream.getvalue()
     assert "sweep: 100%" in text and "12/12" in text and "failed=6" in text
     assert "FAILED" in text and "fake failure for seed 13" in text
-
-
-@pytest.mark.slow
-def test_dask_worker_processes_run_the_sweep(tmp_path):
-    """Worker processes of their own: the task and its runner travel pickled."""
-    distributed = pytest.importorskip("distributed")
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                                  dashboard_address=None) as cluster:
-        plan = _plan(tmp_path, GRID.replace("[1, 2]", "[1, 13]"))
-        report = _run(plan, tmp_path / "out", scheduler=cluster.scheduler_address)
-    assert report.finished == 6 and len(report.failed) == 6
-    assert len(pd.read_csv(tmp_path / "out" / "results.csv")) == 6
