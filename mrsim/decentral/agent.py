@@ -110,7 +110,8 @@ class Agent:
                 "requests_unavailable": s.requests_unavailable, "results_sent": s.results_sent,
                 "results_applied": s.results_applied, "loops_verified": s.loops_verified,
                 "loops_received": s.loops_received, "loops_never_placed":
-                len(self._pending_loops), "optimisations": s.optimisations}
+                len(self._pending_loops), "optimisations": s.optimisations,
+                "inbox_waiting_end": len(self.inbox.items)}
 
     def stats(self) -> dict:
         return self.stats_dict()
@@ -127,9 +128,13 @@ class Agent:
             elif item == HELLO:
                 self._hello()
             elif item != OPTIMISE:
-                if spec.process_keyframe_s > 0:
+                how, data, src = item
+                msg = data if how == "local" else self._decode(data)
+                if msg is None:
+                    continue
+                if spec.process_keyframe_s > 0 and self._costs_time(msg):
                     yield self.env.timeout(spec.process_keyframe_s)
-                added = self._receive(*item)
+                added = self._receive(how, msg, data, src)
             self.dirty = self.dirty or added
             if self.dirty and (added or item == OPTIMISE) and self.is_optimiser:
                 if spec.process_optimise_s > 0:
@@ -240,17 +245,31 @@ class Agent:
                            full.encode(self._compression))
 
     # -- receiving -----------------------------------------------------------------------------
-    def _receive(self, how: str, data, src: int) -> bool:
-        if how == "local":  # own full keyframe, answering its own request
-            return self._collect(lambda: self.server.handle(data))
-        binary = {self.server.code: self.server.binary}
+    def _decode(self, data: bytes):
+        """A message off the mesh, or None (counted and logged) when it does not decode."""
         try:
-            msg = decode_any(data, binary)
+            return decode_any(data, {self.server.code: self.server.binary})
         except CodecError as exc:
             self.counts.decode_errors += 1
             self.rec.log.append(f"{self.env.now:.3f}s: {self.state.name} rejected a message: "
                                 f"{exc}")
-            return False
+            return None
+
+    def _costs_time(self, msg) -> bool:
+        """Whether ``server.process_keyframe_s`` is spent on ``msg``: a keyframe this robot
+        admits to its database (a global it does not hold yet, or a full keyframe), as the
+        central server spends it per keyframe message. Hellos, loops, results, requests and
+        duplicate globals cost no modelled time (before, every message did: with ten robots
+        the hellos and duplicates alone kept a robot's inbox from ever draining)."""
+        if isinstance(msg, KeyframeMessage):
+            return True
+        if isinstance(msg, GlobalMessage):
+            return not self.globals.has(msg.robot_id, msg.keyframe_id)
+        return False
+
+    def _receive(self, how: str, msg, data, src: int) -> bool:
+        if how == "local":  # own full keyframe, answering its own request
+            return self._collect(lambda: self.server.handle(msg))
         if isinstance(msg, HelloMessage):
             self.heard[src] = (msg.globals_held, msg.loops_held)
             self._gossip(src)

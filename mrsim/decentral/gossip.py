@@ -22,12 +22,16 @@ class Holdings:
     def counts(self) -> tuple[int, ...]:
         return tuple(len(x) for x in self.items)
 
+    def has(self, origin: int, seq: int) -> bool:
+        """Whether item ``seq`` of ``origin`` is held or waits for a gap to fill."""
+        return seq < len(self.items[origin]) or seq in self._waiting[origin]
+
     def add(self, origin: int, seq: int, item) -> list[tuple[int, object]]:
         """Offer item ``seq`` of ``origin``; returns the items that became held, in order
         (none for a duplicate or an item ahead of a gap)."""
-        held = self.items[origin]
-        if seq < len(held) or seq in self._waiting[origin]:
+        if self.has(origin, seq):
             return []
+        held = self.items[origin]
         self._waiting[origin][seq] = item
         out = []
         while len(held) in self._waiting[origin]:

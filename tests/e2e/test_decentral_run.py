@@ -112,3 +112,13 @@ def test_robots_that_never_meet(tmp_path, capsys):
     assert all(r["loops_inter"] == 0 for r in s["robots"])
     assert all(r["decentral"]["robots_in_map_final"] == 1 for r in s["robots"])
     assert all(r["decentral"]["bytes_sent"] == 0 for r in s["robots"])
+
+
+def test_beacons_cost_no_processing_time(tmp_path):
+    """Hellos (here 100 per second from the peer) cost no modelled processing time: only the
+    keyframes a robot admits do (``server.process_keyframe_s``), so its inbox drains. Before,
+    every message cost 20 ms and the beacons alone kept the inbox growing to the end."""
+    s = _run(MESH, tmp_path / "chatty", "--set", "mesh.gossip_s=0.01")
+    assert all(r["exchange"]["hellos_sent"] > 500 for r in s["robots"])
+    assert all(r["exchange"]["inbox_waiting_end"] <= 5 for r in s["robots"])
+    assert s["loops_accepted"] >= 1  # before: 0, every keyframe stuck behind the beacons
