@@ -3,8 +3,10 @@
     python experiments/architecture_table.py SWEEP_DIR [OUT_DIR]
 
 Reads every ``runs/*/summary.json`` (and ``run.json`` for the sweep's label), prints a table
-(markdown) and writes ``architecture.csv`` and ``architecture.png`` (joint final ATE and online
-ATE against the team's bytes sent, per descriptor) into OUT_DIR (default SWEEP_DIR).
+(markdown: mean +- sample std over seeds per point) and writes ``architecture.csv`` (one row per
+run), ``architecture_points.csv`` (per point) and ``architecture.png`` (joint final ATE and
+online ATE against the team's bytes sent, per descriptor, error bars over seeds) into OUT_DIR
+(default SWEEP_DIR).
 """
 
 from __future__ import annotations
@@ -52,6 +54,42 @@ def _fmt(v) -> str:
     return f"{v:.3f}" if isinstance(v, float) else str(v)
 
 
+MEASURES = ("ate_joint_final_m", "ate_joint_online_m", "team_ate_worst_robot_m", "loops_accepted",
+            "bytes_sent_MB", "loop_latency_all_median_s")
+
+
+def by_point(table):
+    """Mean and sample std over seeds of each (descriptor, label): one row per point."""
+    g = table.groupby(["descriptor", "architecture", "label"])
+    out = g[list(MEASURES)].agg(["mean", "std"])
+    out.columns = [f"{m}_{stat}" for m, stat in out.columns]
+    out["seeds"] = g["seed"].nunique()
+    return out.reset_index()
+
+
+def _spread_labels(ax, xs, ys, texts, min_gap_px: float = 9.0) -> None:
+    """Annotate points so that no two labels overlap vertically: labels are placed right of
+    their points in y order and pushed apart by at least ``min_gap_px`` (display pixels), with a
+    thin leader line where a label had to move."""
+    fig = ax.figure
+    fig.canvas.draw()
+    to_px = ax.transData.transform
+    pts = [to_px((x, y)) for x, y in zip(xs, ys)]
+    order = sorted(range(len(pts)), key=lambda i: pts[i][1])
+    placed: list[tuple[float, float]] = []  # (x px, y px) of labels placed so far
+    for i in order:
+        x_px, y_px = pts[i]
+        y_lab = y_px
+        for px, py in placed:  # labels whose x spans may collide: keep them apart
+            if abs(px - x_px) < 90 and y_lab - py < min_gap_px:
+                y_lab = py + min_gap_px
+        placed.append((x_px, y_lab))
+        dy_pt = (y_lab - y_px) * 72.0 / fig.dpi
+        ax.annotate(texts[i], (xs[i], ys[i]), xytext=(4, dy_pt + 2), textcoords="offset points",
+                    fontsize=6.5, arrowprops=None if dy_pt < 1 else
+                    {"arrowstyle": "-", "lw": 0.4, "color": "0.5"})
+
+
 def main(argv: list[str]) -> int:
     import matplotlib
 
@@ -63,33 +101,45 @@ def main(argv: list[str]) -> int:
     sweep_dir = Path(argv[0])
     out_dir = Path(argv[1]) if len(argv) > 1 else sweep_dir
     out_dir.mkdir(parents=True, exist_ok=True)
-    table = pd.DataFrame(rows(sweep_dir)).sort_values(["descriptor", "architecture", "label"])
+    table = pd.DataFrame(rows(sweep_dir)).sort_values(["descriptor", "architecture", "label", "seed"])
     table.to_csv(out_dir / "architecture.csv", index=False)
-    cols = list(table.columns)
-    print("| " + " | ".join(cols) + " |")
-    print("|" + "---|" * len(cols))
-    for _, r in table.iterrows():
-        print("| " + " | ".join(_fmt(r[c]) for c in cols) + " |")
-    descs = sorted(table["descriptor"].unique())
-    fig, axes = plt.subplots(1, len(descs), figsize=(5.5 * len(descs), 4.4), squeeze=False)
+    points = by_point(table)
+    points.to_csv(out_dir / "architecture_points.csv", index=False)
+    cols = ["descriptor", "architecture", "label", "seeds"]
+    print("| " + " | ".join(cols + list(MEASURES)) + " |")
+    print("|" + "---|" * (len(cols) + len(MEASURES)))
+    for _, r in points.iterrows():
+        cells = [str(r[c]) for c in cols]
+        for m in MEASURES:
+            mean, std = r[f"{m}_mean"], r[f"{m}_std"]
+            cells.append("-" if pd.isna(mean) else
+                         f"{mean:.3f}" + ("" if pd.isna(std) else f" +- {std:.3f}"))
+        print("| " + " | ".join(cells) + " |")
+    descs = sorted(points["descriptor"].unique())
+    fig, axes = plt.subplots(1, len(descs), figsize=(6.2 * len(descs), 4.8), squeeze=False)
     for ax, d in zip(axes[0], descs):
-        t = table[table["descriptor"] == d]
-        for arch, marker in (("centralised", "s"), ("decentralised", "o")):
+        t = points[points["descriptor"] == d]
+        caps = 2 if int(t["seeds"].max()) > 1 else 0  # no error bars to draw for one seed
+        for arch, marker, colour in (("centralised", "s", "tab:blue"),
+                                     ("decentralised", "o", "tab:orange")):
             g = t[t["architecture"] == arch]
-            ax.scatter(g["bytes_sent_MB"], g["ate_joint_final_m"], marker=marker, s=40,
-                       label=f"{arch}: final (merged)")
-            ax.scatter(g["bytes_sent_MB"], g["ate_joint_online_m"], marker=marker, s=40,
-                       facecolors="none", edgecolors="0.3", label=f"{arch}: online")
-            for _, r in g.iterrows():
-                ax.annotate(r["label"], (r["bytes_sent_MB"], r["ate_joint_final_m"]),
-                            fontsize=7, xytext=(3, 3), textcoords="offset points")
+            x, xe = g["bytes_sent_MB_mean"], g["bytes_sent_MB_std"].fillna(0)
+            for col, face, lab in (("ate_joint_final_m", colour, "final (merged)"),
+                                   ("ate_joint_online_m", "none", "online")):
+                ax.errorbar(x, g[f"{col}_mean"], yerr=g[f"{col}_std"].fillna(0), xerr=xe,
+                            fmt=marker, ms=6, mfc=face, mec=colour if face != "none" else "0.35",
+                            ecolor="0.6", elinewidth=0.7, capsize=caps, label=f"{arch}: {lab}")
         ax.set_xscale("log")
         ax.xaxis.set_major_formatter(matplotlib.ticker.FuncFormatter(lambda v, _: f"{v:g}"))
         ax.xaxis.set_minor_formatter(matplotlib.ticker.FuncFormatter(lambda v, _: f"{v:g}"))
         ax.set_xlabel("bytes the team sent (MB, log)")
         ax.set_ylabel("joint ATE (m)")
-        ax.set_title(f"mh123, {d}, seed {int(t['seed'].iloc[0])}", fontsize=10)
+        seeds = int(t["seeds"].max())
+        ax.set_title(f"mh123, {d}: mean +- std over {seeds} seed{'s' if seeds > 1 else ''}",
+                     fontsize=10)
         ax.set_ylim(bottom=0)
+        _spread_labels(ax, list(t["bytes_sent_MB_mean"]), list(t["ate_joint_final_m_mean"]),
+                       list(t["label"]))
     handles, labels = axes[0][0].get_legend_handles_labels()
     fig.legend(handles, labels, loc="lower center", ncol=4, fontsize=8, frameon=False)
     fig.tight_layout(rect=(0, 0.07, 1, 1))
