@@ -2,7 +2,7 @@
 
     python benchmarks/bench_scaling.py [--descriptor brief256] [--link unlimited]
                                        [--scenarios scenarios/mh1.yaml scenarios/mh123.yaml ...]
-                                       [--out DIR]
+                                       [--out DIR] [--set server.bow_shortlist_postings=N]
 
 Each scenario runs once as a fresh `mrsim run` subprocess (warm: run it once before to fill
 the cache; a cold cache measures extraction instead). Prints one row per scenario: robots, wall
@@ -30,10 +30,13 @@ DEFAULT_SCENARIOS = ("scenarios/mh1.yaml", "scenarios/mh123.yaml", "scenarios/mh
                      "scenarios/mh12345x6.yaml")
 
 
-def timed_run(scenario: str, link: str, out: Path, descriptor: str) -> tuple[float, float, float]:
+def timed_run(scenario: str, link: str, out: Path, descriptor: str,
+              sets: tuple[str, ...] = ()) -> tuple[float, float, float]:
     """One `mrsim run` subprocess: (wall s, CPU s, peak RSS MB of its largest process)."""
     cmd = [sys.executable, "-m", "mrsim", "run", scenario, "--link", link, "--out", str(out),
            "--descriptor", descriptor, "--quiet"]
+    for kv in sets:
+        cmd += ["--set", kv]
     t0 = time.perf_counter()
     proc = subprocess.Popen(cmd)
     _, status, usage = os.wait4(proc.pid, 0)  # this run's rusage (its waited-for workers too)
@@ -78,17 +81,21 @@ def main() -> None:
     ap.add_argument("--out", type=Path, help="keep the runs here (default: a temporary folder)")
     ap.add_argument("--cost", choices=("wall", "cpu"), default="wall",
                     help="cost per robot-second from wall time (default) or CPU time")
+    ap.add_argument("--set", dest="sets", action="append", default=[], metavar="KEY=VALUE",
+                    help="a scenario override for every run (e.g. "
+                         "server.bow_shortlist_postings=30000); repeatable")
     a = ap.parse_args()
     root = a.out or Path(tempfile.mkdtemp(prefix="mrsim-scaling-"))
     rows = []
     for scenario in a.scenarios:
         out = root / Path(scenario).stem
-        wall_s, cpu_s, peak_mb = timed_run(scenario, a.link, out, a.descriptor)
+        wall_s, cpu_s, peak_mb = timed_run(scenario, a.link, out, a.descriptor, tuple(a.sets))
         rows.append(row_of(wall_s, cpu_s, peak_mb, out, a.cost))
         print(f"{scenario}: {wall_s:.1f} s wall, {cpu_s:.1f} s CPU, {peak_mb:.0f} MB",
               file=sys.stderr, flush=True)
     load = os.getloadavg()[0]
-    print(f"warm runs, {a.descriptor}, link {a.link}, cost from {a.cost} time; load average "
+    sets = f", --set {' '.join(a.sets)}" if a.sets else ""
+    print(f"warm runs, {a.descriptor}, link {a.link}{sets}, cost from {a.cost} time; load average "
           f"{load:.1f} on {os.cpu_count()} cores; runs in {root}")
     print(table(rows, a.cost))
 
