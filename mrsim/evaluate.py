@@ -124,8 +124,13 @@ def _robot_summary(state, r, sim, traj: Trajectories, sc) -> RobotSummary:
     up_stats = sim.uplinks[r].stats
     # bytes that went over the link by the end (a message still in flight then is not counted)
     wire = up_stats.wire_bytes_sent - up_stats.wire_bytes_in_flight
-    # over the robot's active time: its replay, or longer while its backlog still drains after it
-    ends = [m.t_delivered_s for m in delivered] + [state.t_sim_s(len(state.frame_index) - 1)]
+    # over the robot's active time: its replay, or longer while its link is still busy after it
+    # with what it sent (delivered or lost: a lost message took its wire time too; counting
+    # deliveries only put a last lost message's bytes outside the window, and a lossy 256 kbit/s
+    # link then reported up to 267 kbit/s)
+    carried = mine if getattr(sim, "mesh", None) is not None else up_msgs  # a mesh radio: all
+    ends = [m.t_resolved_s for m in carried if m.t_resolved_s is not None]
+    ends.append(state.t_sim_s(len(state.frame_index) - 1))
     active = max(float(max(ends)) - state.start_offset_s, duration)
     loops = [lp for lp in rec.loops if name in (lp.robot_a, lp.robot_b)]
     acc = [lp for lp in loops if lp.accepted]

@@ -23,6 +23,7 @@ class MessageRecord:
     outcome: str = "pending"  # delivered | lost | dropped-by-sender | in-flight
     t_made_s: float = 0.0  # when the message was created
     n_features: int = 0  # keyframe messages: the features they carry
+    t_resolved_s: float | None = None  # when the link was done with it: delivered, or lost
 
 
 @dataclass

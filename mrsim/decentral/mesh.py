@@ -226,6 +226,7 @@ class Mesh:
 
         def finished(ev) -> None:
             d = ev.value
+            rec.t_resolved_s = d.t_event_s
             if d.delivered:
                 rec.t_delivered_s = d.t_delivered_s
                 rec.outcome = "delivered"

@@ -82,6 +82,7 @@ class Sender:
                 self._transmit(self.backlog.popleft())
 
     def _finished(self, item: Outgoing, delivery) -> None:
+        item.record.t_resolved_s = delivery.t_event_s
         if delivery.delivered:
             item.record.t_delivered_s = delivery.t_delivered_s
             item.record.outcome = "delivered"

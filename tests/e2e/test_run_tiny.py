@@ -71,6 +71,16 @@ def test_slow_link_delivers_fewer_keyframes_and_hurts_online_accuracy(runs):
         assert r["uplink_kbps"] <= 32 * 1.05
 
 
+def test_a_lossy_link_never_reports_more_than_its_rate(tmp_path):
+    """Lost messages took their wire time too: the rate's window runs until the link is done
+    with the last message sent, delivered or lost (it ended at the last delivery, and a
+    256 kbit/s link with 20 % loss reported 266-267 kbit/s)."""
+    s = _run(tmp_path, "--link", "256kbps,20%-loss", "--set", "duration_s=10")
+    for r in s["robots"]:
+        assert r["keyframes_lost"] > 0
+        assert 0.9 * 256 < r["uplink_kbps"] <= 256 * (1 + 1e-9)
+
+
 def test_unlimited_and_10gbps_agree(runs):
     """Every keyframe arrives either way. The microseconds a 10 Gbit/s link adds change the order
     in which the server meets near-simultaneous keyframes, and with it which of several marginal
