@@ -148,6 +148,11 @@ class ServerSpec:
     optimizer: str = _f("isam2", choices=("isam2", "lm"))
     process_keyframe_s: float = _f(0.02, min=0.0, doc="modelled server time per keyframe")
     process_optimise_s: float = _f(0.05, min=0.0, doc="modelled time per optimisation")
+    optimise_period_s: float = _f(0.0, min=0.0, hash_omit_default=True,
+                                  doc="0: optimise after every keyframe that added an accepted "
+                                      "loop; > 0: at most once per this many seconds, taking "
+                                      "every loop accepted since (the server keeps processing "
+                                      "keyframes meanwhile)")
     drain_s: float = _f(1.0, min=0.0, doc="after the last frame, how long messages in flight "
                         "may still arrive and be processed before the final optimisation")
     verify_budget: int = _f(0, min=0, hash_omit_default=True,

@@ -2,7 +2,10 @@
 multi-robot pose graph and sends corrections back.
 
 Processing time is modelled (``server.process_keyframe_s`` per keyframe, ``process_optimise_s``
-per optimisation), not measured, so runs are deterministic. The algorithms live in pure modules
+per optimisation), not measured, so runs are deterministic. By default the server optimises after
+every keyframe that added an accepted loop; with ``server.optimise_period_s`` > 0 it optimises at
+most once per period (a due-time item through its inbox, so everything stays in its one process),
+taking every loop accepted since. The algorithms live in pure modules
 (``bow``, ``verify``, ``posegraph``, ``pcm``); this module only sequences them. The two-stage
 exchange's requests and answers are ``mrsim.server.two_stage``; the loop-closure budget
 ``mrsim.server.budget``.
@@ -26,6 +29,9 @@ from mrsim.messages import (
 )
 from mrsim.recorder import LoopRecord, Recorder
 from mrsim.server.budget import VerifyBudget
+
+
+OPTIMISE_DUE = object()  # inbox item: a periodic optimisation (server.optimise_period_s) is due
 
 
 @dataclass
@@ -85,6 +91,8 @@ class Server:
         self._last_loop_t: dict[tuple[int, int], float] = {}  # (robot, other) -> data time
         self._last_bow_kf: dict[int, int] = {}  # robot -> its newest keyframe with a BoW vector
         self.budget = VerifyBudget(spec.verify_budget, spec.verify_budget_period_s)
+        self._optimise_due = False  # an OPTIMISE_DUE item is on its way
+        self._last_optimise_s = -np.inf
         self.two_stage = None
         if exchange is not None and exchange.strategy == "two-stage":
             from mrsim.server.two_stage import TwoStage
@@ -96,6 +104,13 @@ class Server:
         self.inbox = inbox
         while True:
             data = yield inbox.get()
+            if data is OPTIMISE_DUE:
+                self._optimise_due = False
+                if self.spec.process_optimise_s > 0:
+                    yield self.env.timeout(self.spec.process_optimise_s)
+                self.optimise_and_correct()
+                self._last_optimise_s = self.env.now
+                continue
             if self.two_stage is not None and self.two_stage.is_timer(data):
                 added = self.two_stage.expire(data)
             else:
@@ -108,10 +123,26 @@ class Server:
                     self.rec.log.append(f"{self.env.now:.3f}s: rejected message: {exc}")
                     continue
                 added = self.handle(msg)
-            if added:
+            if added and self.spec.optimise_period_s > 0:
+                self._schedule_optimisation()
+            elif added:
                 if self.spec.process_optimise_s > 0:
                     yield self.env.timeout(self.spec.process_optimise_s)
                 self.optimise_and_correct()
+
+    def _schedule_optimisation(self) -> None:
+        """An optimisation one period after the last (now, if that is past); one at a time."""
+        if self._optimise_due:
+            return
+        self._optimise_due = True
+        delay = max(self._last_optimise_s + self.spec.optimise_period_s - self.env.now, 0.0)
+
+        def due():
+            if delay > 0:
+                yield self.env.timeout(delay)
+            self.inbox.put(OPTIMISE_DUE)
+
+        self.env.process(due())
 
     # -- algorithms ----------------------------------------------------------------------------
     def handle(self, msg) -> bool:

@@ -81,6 +81,19 @@ def test_a_lossy_link_never_reports_more_than_its_rate(tmp_path):
         assert 0.9 * 256 < r["uplink_kbps"] <= 256 * (1 + 1e-9)
 
 
+def test_periodic_optimisation_takes_every_loop_at_most_once_a_period(runs, tmp_path):
+    """server.optimise_period_s: at most one optimisation per period, loops still closed and
+    corrected; left at 0 (the default) it is out of the run id."""
+    s = _run(tmp_path, "--link", "unlimited", "--set", "server.optimise_period_s=4")
+    base = runs["unlimited"]
+    assert s["config_hash"] != base["config_hash"]
+    assert s["loops_accepted"] >= 1
+    assert 1 <= s["optimisations"] <= s["sim_duration_s"] / 4 + 1 < base["optimisations"]
+    assert all(r["corrections_received"] >= 1 for r in s["robots"])
+    again = _run(tmp_path, "--link", "unlimited", "--set", "server.optimise_period_s=0")
+    assert again["config_hash"] == base["config_hash"]
+
+
 def test_unlimited_and_10gbps_agree(runs):
     """Every keyframe arrives either way. The microseconds a 10 Gbit/s link adds change the order
     in which the server meets near-simultaneous keyframes, and with it which of several marginal
