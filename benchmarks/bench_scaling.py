@@ -9,7 +9,9 @@ the cache; a cold cache measures extraction instead). Prints one row per scenari
 time, CPU time (the run and its waited-for workers), peak RSS of that run (its largest process),
 simulated data (the sum of the robots' durations), wall milliseconds per robot-second of data
 and that ratio against the 3-robot row, keyframes the server put in its database (keyframes
-delivered), verifications (rows of loops.csv), loops accepted and the joint ATE. ``--cost cpu``
+delivered), verifications (rows of loops.csv), loops accepted, the joint ATE and the server's
+lag (median over verifications of their time minus the query keyframe's capture: link delivery
+plus the server's queue; seconds of lag mean the modelled server cannot keep up). ``--cost cpu``
 takes the cost per robot-second from CPU time instead of wall time (for a run that shares the
 machine with others).
 """
@@ -51,11 +53,18 @@ def row_of(wall_s: float, cpu_s: float, peak_mb: float, out: Path, cost: str) ->
     robots = summary["robots"]
     data_s = sum(r["duration_s"] for r in robots)
     with open(out / "loops.csv") as f:
-        verifications = sum(1 for _ in csv.DictReader(f))
+        loops = list(csv.DictReader(f))
+    verifications = len(loops)
+    with open(out / "keyframes.csv") as f:
+        t_kf = {(k["robot"], k["kf_id"]): float(k["t_s"]) for k in csv.DictReader(f)}
+    # how far behind the server ran: a verification's time minus its query keyframe's capture
+    # (link delivery plus the server's queue; large when the modelled server is overloaded)
+    lags = sorted(float(lp["t_s"]) - t_kf[(lp["robot_b"], lp["kf_b"])] for lp in loops)
     return {
         "robots": len(robots), "wall_s": wall_s, "cpu_s": cpu_s, "peak_mb": peak_mb,
         "data_s": data_s, "cost": (wall_s if cost == "wall" else cpu_s) / data_s, "keyframes_db": sum(r["keyframes_delivered"] for r in robots),
         "verifications": verifications, "loops": summary["loops_accepted"],
+        "lag_s": lags[len(lags) // 2] if lags else float("nan"),
         "ate_m": summary["ate_rmse_m_joint"],
     }
 
@@ -64,12 +73,12 @@ def table(rows: list[dict], cost: str = "wall") -> str:
     ref = next((r["cost"] for r in rows if r["robots"] == 3), rows[0]["cost"])
     unit = "ms/robot-s" if cost == "wall" else "cpu ms/r-s"
     head = (f"{'robots':>6} {'wall s':>8} {'CPU s':>8} {'peak MB':>8} {'data s':>8} {unit:>10} "
-            f"{'vs 3':>5} {'kf in db':>8} {'verif.':>7} {'loops':>6} {'ATE m':>6}")
+            f"{'vs 3':>5} {'kf in db':>8} {'verif.':>7} {'loops':>6} {'ATE m':>6} {'lag s':>6}")
     lines = [head, "-" * len(head)]
     for r in rows:
         lines.append(f"{r['robots']:>6} {r['wall_s']:8.1f} {r['cpu_s']:8.1f} {r['peak_mb']:8.0f} {r['data_s']:8.0f} "
                      f"{1000 * r['cost']:10.1f} {r['cost'] / ref:5.2f} {r['keyframes_db']:8d} "
-                     f"{r['verifications']:7d} {r['loops']:6d} {r['ate_m']:6.3f}")
+                     f"{r['verifications']:7d} {r['loops']:6d} {r['ate_m']:6.3f} {r['lag_s']:6.2f}")
     return "\n".join(lines)
 
 
