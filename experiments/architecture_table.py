@@ -48,12 +48,6 @@ def rows(sweep_dir: Path) -> list[dict]:
     return out
 
 
-def _fmt(v) -> str:
-    if v is None:
-        return "-"
-    return f"{v:.3f}" if isinstance(v, float) else str(v)
-
-
 MEASURES = ("ate_joint_final_m", "ate_joint_online_m", "team_ate_worst_robot_m", "loops_accepted",
             "bytes_sent_MB", "loop_latency_all_median_s")
 

@@ -128,7 +128,8 @@ def _robot_summary(state, r, sim, traj: Trajectories, sc) -> RobotSummary:
     # with what it sent (delivered or lost: a lost message took its wire time too; counting
     # deliveries only put a last lost message's bytes outside the window, and a lossy 256 kbit/s
     # link then reported up to 267 kbit/s)
-    carried = mine if getattr(sim, "mesh", None) is not None else up_msgs  # a mesh radio: all
+    # a mesh robot's radio carries everything it sends; a central robot's uplink its uplink kinds
+    carried = mine if sc.architecture == "decentralised" else up_msgs
     ends = [m.t_resolved_s for m in carried if m.t_resolved_s is not None]
     ends.append(state.t_sim_s(len(state.frame_index) - 1))
     active = max(float(max(ends)) - state.start_offset_s, duration)

@@ -134,7 +134,7 @@ class Agent:
                     continue
                 if spec.process_keyframe_s > 0 and self._costs_time(msg):
                     yield self.env.timeout(spec.process_keyframe_s)
-                added = self._receive(how, msg, data, src)
+                added = self._receive(msg, data, src)
             self.dirty = self.dirty or added
             if self.dirty and (added or item == OPTIMISE) and self.is_optimiser:
                 if spec.process_optimise_s > 0:
@@ -267,9 +267,9 @@ class Agent:
             return not self.globals.has(msg.robot_id, msg.keyframe_id)
         return False
 
-    def _receive(self, how: str, msg, data, src: int) -> bool:
-        if how == "local":  # own full keyframe, answering its own request
-            return self._collect(lambda: self.server.handle(msg))
+    def _receive(self, msg, data, src: int) -> bool:
+        """One decoded message; ``data``: its bytes as received (for a ``local`` item, this
+        robot's own full keyframe answering its own request, the KeyframeMessage itself)."""
         if isinstance(msg, HelloMessage):
             self.heard[src] = (msg.globals_held, msg.loops_held)
             self._gossip(src)
