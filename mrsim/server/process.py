@@ -280,7 +280,7 @@ class Server:
 
         def solve(cand: ServerKeyframe, matches, order):
             return solve_pnp(matches, order, K, min_inliers=spec.min_inliers,
-                             reproj_px=spec.reproj_px)
+                             reproj_px=spec.reproj_px, method=spec.pnp_method)
 
         return Speculation(items, match, solve, self.rng, spec.min_inliers,
                            shared_pool(default_workers()))

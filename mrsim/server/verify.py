@@ -5,7 +5,13 @@ carry a 3D point (the "window" features, in the candidate camera frame); ``cv2.s
 finds the query camera's pose from those 3D-2D pairs, Levenberg-Marquardt refines it on the
 inliers, and the loop is accepted when enough matches reproject within ``reproj_px``.
 Deterministic: the RANSAC sees the correspondences in an order drawn from the ``rng`` given and
-runs a fixed number of iterations.
+runs at most a fixed number of iterations.
+
+Two robust estimators (``method``): ``ransac``, OpenCV's classic RANSAC over the AP3P minimal
+solver (the default), and ``usac-fast``, OpenCV's USAC_FAST (Raguram et al., "USAC: a universal
+framework for random sample consensus", TPAMI 2013: SPRT stops hopeless hypotheses early, local
+optimisation refines the best). Of OpenCV's other USAC presets, USAC_ACCURATE (graph-cut
+RANSAC) gives different answers on repeated calls with the same input, so it is not offered.
 """
 
 from __future__ import annotations
@@ -13,6 +19,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+
+PNP_METHODS = ("ransac", "usac-fast")
 
 
 @dataclass(frozen=True, eq=False)
@@ -84,6 +92,7 @@ def verify_loop(
     reproj_px: float = 3.0,
     ransac_iterations: int = 300,
     dist_coeffs: np.ndarray | None = None,
+    method: str = "ransac",
 ) -> LoopCandidateResult:
     """Match ``query`` to ``candidate``'s 3D features and estimate ``T_cand_query`` by PnP-RANSAC.
 
@@ -95,6 +104,7 @@ def verify_loop(
         min_inliers: fewest inliers, after refinement, for the loop to be accepted.
         reproj_px: RANSAC and final inlier threshold on the reprojection error.
         dist_coeffs: distortion of the query keypoints (OpenCV order); None for undistorted.
+        method: the robust estimator, one of :data:`PNP_METHODS`.
 
     The same as :func:`match_candidate`, then (with enough matches) ``rng.permutation`` of the
     matches and :func:`solve_pnp`; callers that run those steps apart (in threads) get the same
@@ -103,7 +113,7 @@ def verify_loop(
     m = match_candidate(query, candidate, binary=binary, ratio=ratio, mutual=mutual)
     order = draw_order(m, rng, min_inliers)
     return solve_pnp(m, order, K, min_inliers=min_inliers, reproj_px=reproj_px,
-                     ransac_iterations=ransac_iterations, dist_coeffs=dist_coeffs)
+                     ransac_iterations=ransac_iterations, dist_coeffs=dist_coeffs, method=method)
 
 
 @dataclass(frozen=True, eq=False)
@@ -147,12 +157,15 @@ def solve_pnp(
     reproj_px: float = 3.0,
     ransac_iterations: int = 300,
     dist_coeffs: np.ndarray | None = None,
+    method: str = "ransac",
 ) -> LoopCandidateResult:
     """PnP-RANSAC on ``matches`` seen in ``order`` (None: too few matches), LM refinement on
     the inliers, and the acceptance test. Deterministic for given inputs (OpenCV's RANSAC seeds
     its own generator on every call), so it may run in any thread."""
     import cv2
 
+    if method not in PNP_METHODS:
+        raise ValueError(f"PnP method {method!r} is not one of {PNP_METHODS}")
     min_inliers = max(int(min_inliers), 4)
     n_matches = len(matches)
     if order is None:
@@ -162,10 +175,12 @@ def solve_pnp(
     image_pts = np.ascontiguousarray(matches.image_pts[order])
     K = np.asarray(K, dtype=np.float64)
     dist = np.zeros(5) if dist_coeffs is None else np.asarray(dist_coeffs, dtype=np.float64)
+    # classic: the AP3P minimal solver, 3x faster hypotheses than EPnP
+    flags = cv2.SOLVEPNP_AP3P if method == "ransac" else cv2.USAC_FAST
     ok, rvec, tvec, inl = cv2.solvePnPRansac(
         object_pts, image_pts, K, dist,
         iterationsCount=int(ransac_iterations), reprojectionError=float(reproj_px),
-        confidence=0.999, flags=cv2.SOLVEPNP_AP3P,  # minimal solver: 3x faster hypotheses than EPnP
+        confidence=0.999, flags=flags,
     )
     if not ok or inl is None or len(inl) < min_inliers:
         n_inl = 0 if inl is None else len(inl)

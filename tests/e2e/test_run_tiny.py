@@ -94,6 +94,18 @@ def test_periodic_optimisation_takes_every_loop_at_most_once_a_period(runs, tmp_
     assert again["config_hash"] == base["config_hash"]
 
 
+def test_usac_verification_closes_loops_and_leaves_the_default_run_id(runs, tmp_path):
+    """server.pnp_method=usac-fast: another estimator, so another run id, and it still closes
+    and corrects loops; 'ransac' (the default) is out of the run id."""
+    s = _run(tmp_path, "--link", "unlimited", "--set", "server.pnp_method=usac-fast")
+    base = runs["unlimited"]
+    assert s["config_hash"] != base["config_hash"]
+    assert s["loops_accepted"] >= 1
+    assert all(r["corrections_received"] >= 1 for r in s["robots"])
+    again = _run(tmp_path, "--link", "unlimited", "--set", "server.pnp_method=ransac")
+    assert again["config_hash"] == base["config_hash"]
+
+
 def test_unlimited_and_10gbps_agree(runs):
     """Every keyframe arrives either way. The microseconds a 10 Gbit/s link adds change the order
     in which the server meets near-simultaneous keyframes, and with it which of several marginal

@@ -7,7 +7,13 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from mrsim.geometry import inv_T, rotation_angle
-from mrsim.server.verify import KeyframeObs, LoopCandidateResult, camera_to_body, verify_loop
+from mrsim.server.verify import (
+    PNP_METHODS,
+    KeyframeObs,
+    LoopCandidateResult,
+    camera_to_body,
+    verify_loop,
+)
 
 K = np.array([[458.654, 0.0, 367.215], [0.0, 457.296, 248.375], [0.0, 0.0, 1.0]])
 WIDTH, HEIGHT = 752, 480
@@ -189,3 +195,40 @@ def test_camera_to_body_conjugates():
     T_w_cb = T_w_ca @ T_ca_cb
     expected = inv_T(T_w_ca @ inv_T(T_B_C)) @ (T_w_cb @ inv_T(T_B_C))
     np.testing.assert_allclose(T_ba_bb, expected, atol=1e-12)
+
+
+@pytest.mark.parametrize("method", PNP_METHODS)
+def test_every_pnp_method_recovers_the_pose_and_rejects_aliasing(method):
+    rng = np.random.default_rng(11)
+    T_true = _pose([0.05, -0.3, 0.1], [0.6, -0.1, 0.4])
+    query, cand, n_good = _scene(rng, T_true, wrong_fraction=0.5)
+    res = verify_loop(query, cand, K, binary=True, rng=np.random.default_rng(5), method=method)
+    assert res.accepted, res.reason
+    assert n_good * 0.9 <= res.inliers <= n_good + 5
+    _assert_pose_close(res.T_cand_query, T_true, trans_m=0.05, rot_rad=np.deg2rad(0.5))
+    shuffled = KeyframeObs(rng.permutation(query.keypoints_xy), query.descriptors, query.points3d_cam)
+    bad = verify_loop(shuffled, cand, K, binary=True, rng=np.random.default_rng(0), method=method)
+    assert not bad.accepted and "inliers" in bad.reason
+
+
+def test_usac_gives_the_same_answer_in_any_thread():
+    """Runs verify in a thread pool: the estimator must not depend on the thread or the call."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    rng = np.random.default_rng(12)
+    query, cand, _ = _scene(rng, _pose([0, 0.2, 0], [0.3, 0, 0.2]), wrong_fraction=0.6)
+
+    def once(_):
+        r = verify_loop(query, cand, K, binary=True, rng=np.random.default_rng(9), method="usac-fast")
+        return r.inliers, r.T_cand_query.tobytes()
+
+    first = once(0)
+    with ThreadPoolExecutor(2) as pool:
+        assert set(pool.map(once, range(12))) == {first}
+
+
+def test_unknown_pnp_method_is_an_error():
+    rng = np.random.default_rng(13)
+    query, cand, _ = _scene(rng, _pose([0, 0.1, 0], [0.2, 0, 0]))
+    with pytest.raises(ValueError, match="usac-fast"):
+        verify_loop(query, cand, K, binary=True, rng=np.random.default_rng(0), method="lmeds")
