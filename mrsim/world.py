@@ -118,7 +118,8 @@ def simulate(sc: Scenario, prepared, robot_rngs, server_rngs) -> SimOutcome:
         env.process(robot_process(env, state, exchange, p.features, sc.features, code, info.bits,
                                   rngs["depth"], rec))
 
-    env.process(server.process(inbox))
+    for _ in range(sc.server.workers):  # one modelled core each, all taking from the inbox
+        env.process(server.process(inbox))
     end_s = max(float(s.t_sim_s(len(s.frame_index) - 1)) for s in states)
     samples: list = []
     env.process(sample_queues(env, names, uplinks, downlinks, samples, period_s=0.5))

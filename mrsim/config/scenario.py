@@ -152,6 +152,10 @@ class ServerSpec:
     optimizer: str = _f("isam2", choices=("isam2", "lm"))
     process_keyframe_s: float = _f(0.02, min=0.0, doc="modelled server time per keyframe")
     process_optimise_s: float = _f(0.05, min=0.0, doc="modelled time per optimisation")
+    workers: int = _f(1, min=1, hash_omit_default=True,
+                      doc="messages the server processes at once (a server with this many "
+                          "cores: each message still costs process_keyframe_s, and an "
+                          "optimisation process_optimise_s, of one worker's time)")
     optimise_period_s: float = _f(0.0, min=0.0, hash_omit_default=True,
                                   doc="0: optimise after every keyframe that added an accepted "
                                       "loop; > 0: at most once per this many seconds, taking "
@@ -255,6 +259,10 @@ class Scenario:
         _check_links(self)
         _check_names(self)
         check_mesh_names(self.mesh, names)
+        if self.architecture == "decentralised" and self.server.workers != 1:
+            raise ConfigError(f"server.workers: {self.server.workers} workers model the central "
+                              "server's cores; a decentralised team has no central server, so "
+                              "only 1 (the default) is allowed with architecture: decentralised")
 
     def to_dict(self) -> dict:
         return to_dict(self)

@@ -4,8 +4,11 @@ multi-robot pose graph and sends corrections back.
 Processing time is modelled (``server.process_keyframe_s`` per keyframe, ``process_optimise_s``
 per optimisation), not measured, so runs are deterministic. By default the server optimises after
 every keyframe that added an accepted loop; with ``server.optimise_period_s`` > 0 it optimises at
-most once per period (a due-time item through its inbox, so everything stays in its one process),
-taking every loop accepted since. The algorithms live in pure modules
+most once per period (a due-time item through its inbox), taking every loop accepted since.
+``server.workers`` copies of :meth:`Server.process` take messages from the one inbox (a server
+with that many cores): each message costs one worker its modelled time, then its algorithms run
+at once on the shared state, so messages are still handled one at a time, in the order their
+modelled time ends; one worker (the default) is the single-threaded server. The algorithms live in pure modules
 (``bow``, ``verify``, ``posegraph``, ``pcm``); this module only sequences them. The two-stage
 exchange's requests and answers are ``mrsim.server.two_stage``; the loop-closure budget
 ``mrsim.server.budget``.
@@ -91,7 +94,8 @@ class Server:
         self._last_loop_t: dict[tuple[int, int], float] = {}  # (robot, other) -> data time
         self._last_bow_kf: dict[int, int] = {}  # robot -> its newest keyframe with a BoW vector
         self.budget = VerifyBudget(spec.verify_budget, spec.verify_budget_period_s)
-        self._optimise_due = False  # an OPTIMISE_DUE item is on its way
+        self._optimise_due = False  # an OPTIMISE_DUE item is on its way, or being done
+        self._loops_waiting = False  # loops accepted since the last optimisation began
         self._last_optimise_s = -np.inf
         self.two_stage = None
         if exchange is not None and exchange.strategy == "two-stage":
@@ -105,11 +109,14 @@ class Server:
         while True:
             data = yield inbox.get()
             if data is OPTIMISE_DUE:
-                self._optimise_due = False
+                self._loops_waiting = False
                 if self.spec.process_optimise_s > 0:
                     yield self.env.timeout(self.spec.process_optimise_s)
                 self.optimise_and_correct()
                 self._last_optimise_s = self.env.now
+                self._optimise_due = False
+                if self._loops_waiting:  # another worker accepted loops meanwhile
+                    self._schedule_optimisation()
                 continue
             if self.two_stage is not None and self.two_stage.is_timer(data):
                 added = self.two_stage.expire(data)
@@ -124,6 +131,7 @@ class Server:
                     continue
                 added = self.handle(msg)
             if added and self.spec.optimise_period_s > 0:
+                self._loops_waiting = True
                 self._schedule_optimisation()
             elif added:
                 if self.spec.process_optimise_s > 0:
@@ -131,7 +139,8 @@ class Server:
                 self.optimise_and_correct()
 
     def _schedule_optimisation(self) -> None:
-        """An optimisation one period after the last (now, if that is past); one at a time."""
+        """An optimisation one period after the last (now, if that is past); one at a time
+        (loops accepted while one is being done get the next)."""
         if self._optimise_due:
             return
         self._optimise_due = True

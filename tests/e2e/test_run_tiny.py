@@ -106,6 +106,30 @@ def test_usac_verification_closes_loops_and_leaves_the_default_run_id(runs, tmp_
     assert again["config_hash"] == base["config_hash"]
 
 
+def _median_lag_s(summary: dict) -> float:
+    """How far behind the server ran: verification time minus the query keyframe's capture."""
+    out = Path(summary["_out"])
+    t_kf = {(k["robot"], k["kf_id"]): float(k["t_s"])
+            for k in csv.DictReader((out / "keyframes.csv").open())}
+    lags = sorted(float(lp["t_s"]) - t_kf[(lp["robot_b"], lp["kf_b"])]
+                  for lp in csv.DictReader((out / "loops.csv").open()))
+    return lags[len(lags) // 2]
+
+
+def test_server_workers_keep_up_where_one_cannot(runs, tmp_path):
+    """server.workers: a server too slow for the team on one core (0.4 s per keyframe) keeps up
+    better on four, and verifies more; 1 (the default) is out of the run id."""
+    slow = ("--link", "unlimited", "--set", "server.process_keyframe_s=0.4")
+    one = _run(tmp_path, *slow)
+    four = _run(tmp_path, *slow, "--set", "server.workers=4")
+    assert one["config_hash"] != four["config_hash"]
+    assert _median_lag_s(four) < 0.5 * _median_lag_s(one)
+    assert four["loops_accepted"] >= 1 and four["loops_rejected"] + four["loops_accepted"] > (
+        one["loops_rejected"] + one["loops_accepted"])
+    again = _run(tmp_path, "--link", "unlimited", "--set", "server.workers=1")
+    assert again["config_hash"] == runs["unlimited"]["config_hash"]
+
+
 def test_unlimited_and_10gbps_agree(runs):
     """Every keyframe arrives either way. The microseconds a 10 Gbit/s link adds change the order
     in which the server meets near-simultaneous keyframes, and with it which of several marginal
