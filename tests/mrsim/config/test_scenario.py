@@ -46,6 +46,10 @@ def test_same_config_same_hash():
     (BASE, {"seed": "x"}, r"seed: expected a whole number"),
     ({"name": "t", "robots": []}, {}, r"at least one robot"),
     ({"name": "t", "robots": [{"name": "a"}, {"name": "a"}]}, {}, r"duplicate robot name 'a'"),
+    (BASE, {"server.workers": 0}, r"server.workers: 0 must be at least 1"),
+    (BASE, {"server.workers": 2, "architecture": "decentralised"},
+     r"server.workers: 2 .* only 1 \(the default\) is allowed with architecture: decentralised"),
+    (BASE, {"server.pnp_method": "usac"}, r"server.pnp_method: 'usac' is not allowed \(did you mean 'usac-fast'\?\)"),
 ])
 def test_bad_input_names_field_and_value(data, overrides, match):
     with pytest.raises(ConfigError, match=match):
