@@ -8,10 +8,10 @@ most once per period (a due-time item through its inbox), taking every loop acce
 ``server.workers`` copies of :meth:`Server.process` take messages from the one inbox (a server
 with that many cores): each message costs one worker its modelled time, then its algorithms run
 at once on the shared state, so messages are still handled one at a time, in the order their
-modelled time ends; one worker (the default) is the single-threaded server. The algorithms live in pure modules
-(``bow``, ``verify``, ``posegraph``, ``pcm``); this module only sequences them. The two-stage
-exchange's requests and answers are ``mrsim.server.two_stage``; the loop-closure budget
-``mrsim.server.budget``.
+modelled time ends; one worker (the default) is the single-threaded server. The algorithms live
+in pure modules (``bow``, ``verify``, ``posegraph``, ``pcm``); this module only sequences them.
+The two-stage exchange's requests and answers are ``mrsim.server.two_stage``; the loop-closure
+budget ``mrsim.server.budget``.
 """
 
 from __future__ import annotations
