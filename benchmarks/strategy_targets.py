@@ -1,6 +1,7 @@
 """Issue 13's targets, from a finished (or partly finished) strategies sweep.
 
     python benchmarks/strategy_targets.py RESULTS_DIR [--link 128kbps] [--figure FILE.png]
+                                          [--markdown]
 
 Reads every ``RESULTS_DIR/runs/*/summary.json`` (with its ``scenario.json``) and prints
 
@@ -10,6 +11,9 @@ Reads every ``RESULTS_DIR/runs/*/summary.json`` (with its ``scenario.json``) and
    full, every link present pooled). Target: >= 20 % fewer.
 3. a table: strategy x compression x link -> final / online joint ATE, uplink bytes per robot,
    bits per feature, keyframes delivered (means over seeds, with the number of runs).
+4. with ``--markdown``: per descriptor, a README table, link x strategy -> for each compression
+   the final joint ATE (mean +- sample std over the seeds) / the mean online ATE in cm, then MB
+   sent per robot and loops accepted for each compression.
 
 and writes a Pareto figure (final and online joint ATE against uplink bytes sent per robot,
 one marker per run, one colour per strategy, one marker per compression).
@@ -114,6 +118,47 @@ def table(rows) -> list[str]:
     return out
 
 
+STRATEGIES = ("full", "two-stage", "adaptive")
+COMPRESSIONS = ("none", "lossless", "quantised")
+
+
+def _link_bps(link: str) -> float:
+    units = {"kbps": 1e3, "Mbps": 1e6, "Gbps": 1e9, "bps": 1.0}
+    for unit, scale in units.items():
+        if link.endswith(unit) and link[:-len(unit)].replace(".", "", 1).isdigit():
+            return float(link[:-len(unit)]) * scale
+    return math.inf  # unlimited, or a spec with terms
+
+
+def markdown(rows) -> list[str]:
+    """Per descriptor: link x strategy rows, the three compressions side by side."""
+    out = []
+    for d in sorted({r["descriptor"] for r in rows}):
+        out += [f"**{d}** (final ATE cm mean +- std / online cm; MB per robot; loops accepted)", "",
+                "| link | strategy | " + " | ".join(COMPRESSIONS) + " | MB / robot ("
+                + " / ".join(COMPRESSIONS) + ") | loops (" + " / ".join(COMPRESSIONS) + ") |",
+                "|---" * (len(COMPRESSIONS) + 4) + "|"]
+        links = sorted({r["link"] for r in rows if r["descriptor"] == d}, key=_link_bps)
+        for link in links:
+            for st in STRATEGIES:
+                cells, mb, loops = [], [], []
+                for comp in COMPRESSIONS:
+                    g = _select(rows, descriptor=d, link=link, strategy=st, compression=comp)
+                    if not g:
+                        cells.append("—"), mb.append("—"), loops.append("—")
+                        continue
+                    fin = 100 * np.array([r["ate_final_m"] for r in g])
+                    std = f" ± {fin.std(ddof=1):.1f}" if len(g) > 1 else ""
+                    cells.append(f"{fin.mean():.1f}{std} / {100 * _mean(g, 'ate_online_m'):.1f}")
+                    mb.append(f"{_mean(g, 'uplink_bytes_per_robot') / 1e6:.2f}")
+                    loops.append(f"{_mean(g, 'loops'):.0f}")
+                if any(c != "—" for c in cells):
+                    out.append(f"| {link} | {st} | " + " | ".join(cells) + f" | {' / '.join(mb)} | "
+                               f"{' / '.join(loops)} |")
+        out.append("")
+    return out
+
+
 def pareto_figure(rows, path: Path) -> None:
     import matplotlib
 
@@ -160,6 +205,7 @@ def main(argv=None) -> int:
     ap.add_argument("--link", default="128kbps", help="the link of target 1 (default 128kbps)")
     ap.add_argument("--figure", type=Path, help="Pareto figure (default RESULTS/"
                                                 "strategies_pareto.png)")
+    ap.add_argument("--markdown", action="store_true", help="also print the README tables")
     args = ap.parse_args(argv)
     rows = load_runs(args.results)
     if not rows:
@@ -174,6 +220,8 @@ def main(argv=None) -> int:
     print("\n".join(target_lossless(rows)))
     print("All cells (means over seeds):")
     print("\n".join(table(rows)))
+    if args.markdown:
+        print("\n".join(markdown(rows)))
     fig = args.figure or args.results / "strategies_pareto.png"
     pareto_figure(rows, fig)
     print(f"wrote {fig}")
