@@ -16,7 +16,10 @@ and extra corners alike, the strongest first) so that the keyframe alone leaves 
 the latency target, with ``HEADROOM`` to spare, scaled down further while the measured latency
 exceeds the target; ``f`` never goes below ``min_fraction``. If the bytes already waiting plus
 this keyframe would take longer than the target to leave, the keyframe is skipped (the keyframe
-rate drops): only its odometry pose is sent. Features are kept before keyframes (a keyframe with
+rate drops): only its odometry pose is sent. With nothing waiting, a keyframe always goes (at
+``min_fraction`` if need be), even when it alone cannot leave within the target: an idle link
+is the lowest latency the sender can have, and skipping then would stop the sends, and with
+them every new throughput sample, for good (on a link too slow for the smallest keyframe). Features are kept before keyframes (a keyframe with
 too few features fails geometric verification; a skipped one costs only place-recognition
 chances), so the features shrink only when one keyframe per target interval does not fit.
 """
@@ -79,7 +82,7 @@ class AdaptiveController:
         variable = max(full_bytes - fixed_bytes, 1)
         f = min(1.0, max(self.min_fraction, (budget - fixed_bytes) / variable))
         size = fixed_bytes + f * variable
-        send = (waiting_bytes + size) * 8 / rate <= self.target_s
+        send = waiting_bytes <= 0 or (waiting_bytes + size) * 8 / rate <= self.target_s
         return Plan(f, send, rate)
 
 

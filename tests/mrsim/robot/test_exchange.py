@@ -158,6 +158,19 @@ def test_adaptive_backs_off_when_latency_exceeds_the_target_and_floors_the_fract
     assert c.plan(0.75, 28_000, 100, 0).fraction == 0.25
 
 
+def test_adaptive_keeps_sending_on_a_link_too_slow_for_its_smallest_keyframe():
+    """32 kbit/s and a 28 kB keyframe: even a quarter of it (7 kB, 1.75 s) misses the 1 s target.
+    With nothing waiting it still goes, at the smallest size; behind a waiting one it is skipped.
+    (Skipping it with an idle link stopped the robot's sends for the rest of the run.)"""
+    c = AdaptiveController(latency_target_s=1.0, min_fraction=0.25)
+    c.on_left_queue(16_000, 0.0, 4.0)
+    assert c.rate_bps == pytest.approx(32_000)
+    c.plan(4.0, 28_000, 100, 0)
+    idle = c.plan(4.25, 28_000, 100, waiting_bytes=0)
+    assert idle.send and idle.fraction == 0.25
+    assert not c.plan(4.5, 28_000, 100, waiting_bytes=7_000).send
+
+
 def test_adaptive_on_an_unlimited_link_sends_everything():
     c = AdaptiveController(1.0, 0.25)
     c.on_left_queue(28_000, 1.0, 1.0)  # left at once
