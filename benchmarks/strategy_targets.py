@@ -16,7 +16,8 @@ Reads every ``RESULTS_DIR/runs/*/summary.json`` (with its ``scenario.json``) and
    sent per robot and loops accepted for each compression.
 
 and writes a Pareto figure (final and online joint ATE against uplink bytes sent per robot,
-one marker per run, one colour per strategy, one marker per compression).
+one row of panels per descriptor, one marker per run, one colour per strategy, one marker per
+compression).
 """
 
 from __future__ import annotations
@@ -160,6 +161,8 @@ def markdown(rows) -> list[str]:
 
 
 def pareto_figure(rows, path: Path) -> None:
+    """Final and online joint ATE against uplink bytes per robot, one row of panels per
+    descriptor; an ATE axis is logarithmic when its values span more than 6x."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -169,23 +172,34 @@ def pareto_figure(rows, path: Path) -> None:
 
     colours = {"full": "#1f77b4", "two-stage": "#d6007e", "adaptive": "#2ca02c"}
     markers = {"none": "o", "lossless": "s", "quantised": "^"}
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4.4), sharey=False)
-    for ax, key, title in ((axes[0], "ate_final_m", "final joint ATE"),
-                           (axes[1], "ate_online_m", "online joint ATE")):
-        for r in rows:
-            ax.scatter(r["uplink_bytes_per_robot"] / 1e6, r[key], s=36,
-                       color=colours.get(r["strategy"], "0.4"),
-                       marker=markers.get(r["compression"], "x"), alpha=0.85,
-                       edgecolor="black", linewidth=0.4)
-        ax.set_xscale("log")
-        ax.xaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
-        ax.xaxis.set_minor_formatter(FuncFormatter(  # 2, 3, 5 of each decade only
-            lambda v, _: f"{v:g}" if v > 0 and round(v / 10 ** math.floor(math.log10(v))) in
-            (2, 3, 5) else ""))
-        ax.set_xlabel("uplink bytes sent per robot (MB, log)")
-        ax.set_ylabel(f"{title} (m)")
-        ax.set_title(title)
-        ax.grid(True, alpha=0.3)
+    descriptors = sorted({r["descriptor"] for r in rows})
+    fig, axes = plt.subplots(len(descriptors), 2, figsize=(11, 1.0 + 3.4 * len(descriptors)),
+                             squeeze=False)
+    ticks = FuncFormatter(lambda v, _: f"{v:g}")
+    minor = FuncFormatter(  # 2, 3, 5 of each decade only
+        lambda v, _: f"{v:g}" if v > 0 and round(v / 10 ** math.floor(math.log10(v))) in
+        (2, 3, 5) else "")
+    for row, d in zip(axes, descriptors):
+        mine = [r for r in rows if r["descriptor"] == d]
+        for ax, key, title in ((row[0], "ate_final_m", "final joint ATE"),
+                               (row[1], "ate_online_m", "online joint ATE")):
+            for r in mine:
+                ax.scatter(r["uplink_bytes_per_robot"] / 1e6, r[key], s=36,
+                           color=colours.get(r["strategy"], "0.4"),
+                           marker=markers.get(r["compression"], "x"), alpha=0.85,
+                           edgecolor="black", linewidth=0.4)
+            ax.set_xscale("log")
+            ax.xaxis.set_major_formatter(ticks)
+            ax.xaxis.set_minor_formatter(minor)
+            values = [r[key] for r in mine if r[key] and r[key] > 0]
+            if values and max(values) / min(values) > 6:
+                ax.set_yscale("log")
+                ax.yaxis.set_major_formatter(ticks)
+                ax.yaxis.set_minor_formatter(minor)
+            ax.set_xlabel("uplink bytes sent per robot (MB, log)")
+            ax.set_ylabel(f"{title} (m)")
+            ax.set_title(f"{d}: {title}")
+            ax.grid(True, alpha=0.3)
     present = {r["strategy"] for r in rows} | {r["compression"] for r in rows}
     handles = [Line2D([], [], color=c, marker="o", linestyle="none", label=s)
                for s, c in colours.items() if s in present]
@@ -194,7 +208,7 @@ def pareto_figure(rows, path: Path) -> None:
     fig.legend(handles=handles, loc="lower center", ncol=6, frameon=False,
                title="one marker per run; identical runs overlap (adaptive = full where the "
                      "link never slows it)", title_fontsize=8)
-    fig.tight_layout(rect=(0, 0.08, 1, 1))
+    fig.tight_layout(rect=(0, 0.9 / (1.0 + 3.4 * len(descriptors)), 1, 1))
     fig.savefig(path, dpi=110)
     plt.close(fig)
 

@@ -66,7 +66,7 @@ def test_every_shipped_sweep_definition_plans(path):
     assert len({r.run_id for r in plan.runs}) == len(plan.runs) and plan.duplicates == 0
 
 
-@pytest.mark.parametrize("study", ["architecture", "bandwidth", "paper", "strategies_rendezvous"])
+@pytest.mark.parametrize("study", ["architecture", "bandwidth", "paper", "strategies", "strategies_rendezvous"])
 def test_committed_study_results_are_still_addressed_by_their_sweep(study):
     """Run ids are config hashes: a schema change that moved them would orphan every stored
     run (and make the committed results.csv describe runs the sweep no longer names)."""
