@@ -19,9 +19,10 @@ this keyframe would take longer than the target to leave, the keyframe is skippe
 rate drops): only its odometry pose is sent. With nothing waiting, a keyframe always goes (at
 ``min_fraction`` if need be), even when it alone cannot leave within the target: an idle link
 is the lowest latency the sender can have, and skipping then would stop the sends, and with
-them every new throughput sample, for good (on a link too slow for the smallest keyframe). Features are kept before keyframes (a keyframe with
-too few features fails geometric verification; a skipped one costs only place-recognition
-chances), so the features shrink only when one keyframe per target interval does not fit.
+them every new throughput sample, for good (on a link too slow for the smallest keyframe).
+Features are kept before keyframes (a keyframe with too few features fails geometric
+verification; a skipped one costs only place-recognition chances), so the features shrink only
+when one keyframe per target interval does not fit.
 """
 
 from __future__ import annotations
