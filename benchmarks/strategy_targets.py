@@ -124,11 +124,16 @@ COMPRESSIONS = ("none", "lossless", "quantised")
 
 
 def _link_bps(link: str) -> float:
-    units = {"kbps": 1e3, "Mbps": 1e6, "Gbps": 1e9, "bps": 1.0}
-    for unit, scale in units.items():
-        if link.endswith(unit) and link[:-len(unit)].replace(".", "", 1).isdigit():
-            return float(link[:-len(unit)]) * scale
-    return math.inf  # unlimited, or a spec with terms
+    """Sort key of a link spec: its rate; inf for unlimited (or a spec that does not parse here,
+    e.g. one naming a rendezvous file relative to its sweep)."""
+    from netmodels import parse_link
+    from netmodels.errors import NetmodelsError
+
+    try:
+        rate = parse_link(link).rate_bps
+    except NetmodelsError:
+        return math.inf
+    return math.inf if rate is None else float(rate)
 
 
 def markdown(rows) -> list[str]:
@@ -146,7 +151,8 @@ def markdown(rows) -> list[str]:
                 for comp in COMPRESSIONS:
                     g = _select(rows, descriptor=d, link=link, strategy=st, compression=comp)
                     if not g:
-                        cells.append("—"), mb.append("—"), loops.append("—")
+                        for column in (cells, mb, loops):
+                            column.append("—")
                         continue
                     fin = 100 * np.array([r["ate_final_m"] for r in g])
                     std = f" ± {fin.std(ddof=1):.1f}" if len(g) > 1 else ""

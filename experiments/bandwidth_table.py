@@ -12,7 +12,6 @@ the study's odometry-only ATE and false loops.
 from __future__ import annotations
 
 import argparse
-import re
 from pathlib import Path
 
 import pandas as pd
@@ -20,10 +19,10 @@ import pandas as pd
 
 def _rate_bps(link: str) -> float:
     """Sort key of a link spec: '64kbps' -> 64e3, 'unlimited' -> inf."""
-    m = re.fullmatch(r"([\d.]+)([kMG]?)bps", str(link))
-    if not m:
-        return float("inf")
-    return float(m.group(1)) * {"": 1, "k": 1e3, "M": 1e6, "G": 1e9}[m.group(2)]
+    from netmodels import parse_link
+
+    rate = parse_link(str(link)).rate_bps
+    return float("inf") if rate is None else float(rate)
 
 
 def _robots(df: pd.DataFrame) -> list[str]:
