@@ -1,7 +1,7 @@
 """Wall time and peak memory of `mrsim run` on a scenario, cold (empty cache) and warm.
 
     python benchmarks/bench_run.py scenarios/mh123.yaml [--link 128kbps] [--descriptor brief256]
-                                   [--cold] [--runs 2] [--set server.pnp_method=usac-fast]
+                                   [--cold] [--runs 2] [--set server.pnp_method=ransac]
 
 Each run is a fresh subprocess (so peak RSS is that run's own); --cold points MRSIM_CACHE at an
 empty temporary folder for the first run, the following runs are warm, and prints what the cold

@@ -7,6 +7,8 @@
 name: appearance
 description: descriptor x world appearance x uplink x seed on mh123
 base: ../scenarios/mh123.yaml
+set:
+  server.pnp_method: ransac  # the estimator the committed results were made with (until the studies are re-made)
 axes:
   descriptor: [brief256, orb256, sift128, student64, hardnet64]
   world.appearance: [easy, euroc, hard]

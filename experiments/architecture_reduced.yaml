@@ -5,6 +5,8 @@
 name: architecture_reduced
 description: centralised vs decentralised (mesh range x capacity) x descriptor, mh123, seed 1
 base: ../scenarios/mh123.yaml
+set:
+  server.pnp_method: ransac  # the estimator the committed results were made with (until the studies are re-made)
 axes:
   descriptor: [brief256, student64]
   seed: [1]

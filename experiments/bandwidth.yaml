@@ -8,6 +8,7 @@ name: bandwidth
 description: descriptor x uplink capacity x keyframe rate x seed on mh123
 base: ../scenarios/mh123.yaml
 set:
+  server.pnp_method: ransac  # the estimator the committed results were made with (until the studies are re-made)
 axes:
   descriptor: [brief256, orb256, sift128, hardnet64, student64]
   link: [64kbps, 128kbps, 256kbps, 512kbps, 1Mbps, 2Mbps, 4Mbps, unlimited]

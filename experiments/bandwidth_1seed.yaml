@@ -7,6 +7,7 @@ name: bandwidth_1seed
 description: descriptor x uplink capacity x keyframe rate on mh123, seed 1
 base: ../scenarios/mh123.yaml
 set:
+  server.pnp_method: ransac  # the estimator the committed results were made with (until the studies are re-made)
   world.appearance: easy  # the world the committed results were made in (before the calibrated world)
 axes:
   descriptor: [brief256, orb256, sift128, student64]

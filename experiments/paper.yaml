@@ -14,6 +14,7 @@ name: paper
 description: the paper's RMSE and bandwidth tables (SR MH1-3, MR MH1-3)
 base: ../scenarios/mh123.yaml
 set:
+  server.pnp_method: ransac  # the estimator the committed results were made with (until the studies are re-made)
   link: unlimited
   downlink: unlimited
 runs:

@@ -7,6 +7,7 @@ name: paper_1seed
 description: the paper's RMSE and bandwidth tables (SR MH1-3, MR MH1-3), seed 1
 base: ../scenarios/mh123.yaml
 set:
+  server.pnp_method: ransac  # the estimator the committed results were made with (until the studies are re-made)
   world.appearance: easy  # the world the committed results were made in (before the calibrated world)
   link: unlimited
   downlink: unlimited

@@ -8,6 +8,8 @@
 name: strategies
 description: exchange strategy x compression x uplink x descriptor x seed on mh123
 base: ../scenarios/mh123.yaml
+set:
+  server.pnp_method: ransac  # the estimator the committed results were made with (until the studies are re-made)
 axes:
   strategy: [full, two-stage, adaptive]
   compression: [none, lossless, quantised]

@@ -7,6 +7,7 @@ name: strategies_reduced
 description: exchange strategy x compression x uplink on mh123 (brief256, seed 1, 60 s)
 base: ../scenarios/mh123.yaml
 set:
+  server.pnp_method: ransac  # the estimator the committed results were made with (until the studies are re-made)
   descriptor: brief256
   duration_s: 60
 axes:

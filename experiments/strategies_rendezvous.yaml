@@ -9,6 +9,7 @@ name: strategies_rendezvous
 description: exchange strategy x compression x descriptor x seed on mh123, rendezvous windows
 base: ../scenarios/mh123.yaml
 set:
+  server.pnp_method: ransac  # the estimator the committed results were made with (until the studies are re-made)
   network.uplink: 1Mbps,20ms,rendezvous=experiments/rendezvous_mh123.csv
   network.downlink: 1Mbps,20ms,rendezvous=experiments/rendezvous_mh123.csv
   send.policy: drop-oldest

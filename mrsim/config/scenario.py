@@ -140,10 +140,12 @@ class ServerSpec:
     min_inliers: int = _f(25, min=4)
     ratio: float = _f(0.8, gt=0.0, max=1.0, doc="descriptor ratio test")
     reproj_px: float = _f(3.0, gt=0.0)
-    pnp_method: str = _f("ransac", choices=("ransac", "usac-fast"), hash_omit_default=True,
-                         doc="robust estimator of loop verification: OpenCV's classic RANSAC "
-                             "(AP3P, 300 iterations) or USAC_FAST (SPRT early rejection and "
-                             "local optimisation; faster on wrong candidates, different loops)")
+    pnp_method: str = _f("poselib", choices=("ransac", "usac-fast", "poselib"), hash_omit="ransac",
+                         doc="robust estimator of loop verification: PoseLib's LO-MSAC (P3P, "
+                             "~10x cheaper hypotheses than OpenCV's), OpenCV's classic RANSAC "
+                             "(AP3P, 300 iterations; the default until 2026-12-22, so it stays "
+                             "out of run ids) or USAC_FAST (SPRT early rejection and local "
+                             "optimisation)")
     intra_min_gap_s: float = _f(15.0, min=0.0, doc="intra-robot loops need this time apart")
     loop_cooldown_s: float = _f(1.0, min=0.0, doc="after an accepted loop between two robots "
                                 "(or within one), look for the next one this much later")

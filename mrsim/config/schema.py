@@ -114,7 +114,8 @@ def to_dict(obj, *, for_hash: bool = False) -> Any:
 
     ``for_hash`` leaves out fields marked ``hash_omit_default`` while they hold their default:
     fields added to the schema later, so that configurations written before they existed keep
-    their hash (and their stored results).
+    their hash (and their stored results). A field whose default changed later names the value
+    that stays out instead (``hash_omit``: the old default), so old run ids keep their meaning.
     """
     if dataclasses.is_dataclass(obj):
         out = {}
@@ -122,13 +123,19 @@ def to_dict(obj, *, for_hash: bool = False) -> Any:
             if not f.repr:
                 continue
             value = getattr(obj, f.name)
-            if for_hash and f.metadata.get("hash_omit_default") and value == _default(f):
+            if for_hash and _hash_omits(f, value):
                 continue
             out[f.name] = to_dict(value, for_hash=for_hash)
         return out
     if isinstance(obj, tuple):
         return [to_dict(v, for_hash=for_hash) for v in obj]
     return obj
+
+
+def _hash_omits(f: dataclasses.Field, value: Any) -> bool:
+    if "hash_omit" in f.metadata:
+        return value == f.metadata["hash_omit"]
+    return bool(f.metadata.get("hash_omit_default")) and value == _default(f)
 
 
 def _default(f: dataclasses.Field) -> Any:

@@ -1,17 +1,23 @@
 """Geometric verification of a loop candidate: descriptor matching, then PnP-RANSAC.
 
 The query keyframe's 2D keypoints (all of them) are matched to those candidate features that
-carry a 3D point (the "window" features, in the candidate camera frame); ``cv2.solvePnPRansac``
-finds the query camera's pose from those 3D-2D pairs, Levenberg-Marquardt refines it on the
-inliers, and the loop is accepted when enough matches reproject within ``reproj_px``.
+carry a 3D point (the "window" features, in the candidate camera frame); a robust PnP
+estimator finds the query camera's pose from those 3D-2D pairs and refines it on the inliers,
+and the loop is accepted when enough matches reproject within ``reproj_px``.
 Deterministic: the RANSAC sees the correspondences in an order drawn from the ``rng`` given and
 runs at most a fixed number of iterations.
 
-Two robust estimators (``method``): ``ransac``, OpenCV's classic RANSAC over the AP3P minimal
-solver (the default), and ``usac-fast``, OpenCV's USAC_FAST (Raguram et al., "USAC: a universal
-framework for random sample consensus", TPAMI 2013: SPRT stops hopeless hypotheses early, local
-optimisation refines the best). Of OpenCV's other USAC presets, USAC_ACCURATE (graph-cut
-RANSAC) gives different answers on repeated calls with the same input, so it is not offered.
+Three robust estimators (``method``): ``poselib`` (the default), PoseLib's LO-MSAC over Lambda
+Twist P3P with a robust bundle refinement (Larsson, "PoseLib - minimal solvers for camera pose
+estimation", 2020; Persson and Nordberg, ECCV 2018), which spends about a tenth of OpenCV's time
+per hypothesis; ``ransac``, OpenCV's classic RANSAC over the AP3P minimal solver (the default
+until 2026-12-22: the bandwidth study's 60 paired runs found the same or better accuracy and 3 % more loops
+with PoseLib, experiments/pnp_methods.yaml); and ``usac-fast``, OpenCV's USAC_FAST (Raguram et
+al., "USAC: a universal framework for random sample consensus", TPAMI 2013: SPRT stops hopeless
+hypotheses early, local optimisation refines the best).
+Of OpenCV's other USAC presets, USAC_ACCURATE (graph-cut RANSAC) gives different answers on
+repeated calls with the same input, so it is not offered. Every estimator ends with the same
+acceptance test on the same reprojection errors.
 """
 
 from __future__ import annotations
@@ -20,7 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-PNP_METHODS = ("ransac", "usac-fast")
+PNP_METHODS = ("ransac", "usac-fast", "poselib")
 
 
 @dataclass(frozen=True, eq=False)
@@ -92,7 +98,7 @@ def verify_loop(
     reproj_px: float = 3.0,
     ransac_iterations: int = 300,
     dist_coeffs: np.ndarray | None = None,
-    method: str = "ransac",
+    method: str = "poselib",
 ) -> LoopCandidateResult:
     """Match ``query`` to ``candidate``'s 3D features and estimate ``T_cand_query`` by PnP-RANSAC.
 
@@ -157,11 +163,11 @@ def solve_pnp(
     reproj_px: float = 3.0,
     ransac_iterations: int = 300,
     dist_coeffs: np.ndarray | None = None,
-    method: str = "ransac",
+    method: str = "poselib",
 ) -> LoopCandidateResult:
-    """PnP-RANSAC on ``matches`` seen in ``order`` (None: too few matches), LM refinement on
-    the inliers, and the acceptance test. Deterministic for given inputs (OpenCV's RANSAC seeds
-    its own generator on every call), so it may run in any thread."""
+    """PnP-RANSAC on ``matches`` seen in ``order`` (None: too few matches), refinement on the
+    inliers, and the acceptance test. Deterministic for given inputs (OpenCV's RANSAC and
+    PoseLib's seed their own generators on every call), so it may run in any thread."""
     import cv2
 
     if method not in PNP_METHODS:
@@ -175,19 +181,13 @@ def solve_pnp(
     image_pts = np.ascontiguousarray(matches.image_pts[order])
     K = np.asarray(K, dtype=np.float64)
     dist = np.zeros(5) if dist_coeffs is None else np.asarray(dist_coeffs, dtype=np.float64)
-    # classic: the AP3P minimal solver, 3x faster hypotheses than EPnP
-    flags = cv2.SOLVEPNP_AP3P if method == "ransac" else cv2.USAC_FAST
-    ok, rvec, tvec, inl = cv2.solvePnPRansac(
-        object_pts, image_pts, K, dist,
-        iterationsCount=int(ransac_iterations), reprojectionError=float(reproj_px),
-        confidence=0.999, flags=flags,
-    )
-    if not ok or inl is None or len(inl) < min_inliers:
-        n_inl = 0 if inl is None else len(inl)
-        return LoopCandidateResult(False, n_inl, n_matches, None, f"RANSAC: {n_inl} inliers < {min_inliers}")
-
-    inl = inl.reshape(-1)
-    rvec, tvec = cv2.solvePnPRefineLM(object_pts[inl], image_pts[inl], K, dist, rvec, tvec)
+    if method == "poselib":
+        found = _poselib_pnp(object_pts, image_pts, K, dist, reproj_px, ransac_iterations, min_inliers)
+    else:
+        found = _opencv_pnp(object_pts, image_pts, K, dist, reproj_px, ransac_iterations, min_inliers, method)
+    if isinstance(found, int):
+        return LoopCandidateResult(False, found, n_matches, None, f"RANSAC: {found} inliers < {min_inliers}")
+    rvec, tvec = found
     err_px, depth_m = _reprojection(object_pts, image_pts, K, dist, rvec, tvec)
     final = (err_px < reproj_px) & (depth_m > 0.0)
     n_inl = int(final.sum())
@@ -202,6 +202,57 @@ def solve_pnp(
             False, n_inl, n_matches, T_cand_query, f"refined: {n_inl} inliers < {min_inliers}", rmse
         )
     return LoopCandidateResult(True, n_inl, n_matches, T_cand_query, "", rmse)
+
+
+def _opencv_pnp(object_pts, image_pts, K, dist, reproj_px, iterations, min_inliers, method):
+    """OpenCV's RANSAC (AP3P, or USAC_FAST) and LM on its inliers: ``(rvec, tvec)``, or the
+    RANSAC's inlier count when it found fewer than ``min_inliers``."""
+    import cv2
+
+    # classic: the AP3P minimal solver, 3x faster hypotheses than EPnP
+    flags = cv2.SOLVEPNP_AP3P if method == "ransac" else cv2.USAC_FAST
+    ok, rvec, tvec, inl = cv2.solvePnPRansac(
+        object_pts, image_pts, K, dist,
+        iterationsCount=int(iterations), reprojectionError=float(reproj_px),
+        confidence=0.999, flags=flags,
+    )
+    if not ok or inl is None or len(inl) < min_inliers:
+        return 0 if inl is None else len(inl)
+    inl = inl.reshape(-1)
+    return cv2.solvePnPRefineLM(object_pts[inl], image_pts[inl], K, dist, rvec, tvec)
+
+
+def poselib_camera(K: np.ndarray, dist: np.ndarray) -> dict:
+    """PoseLib's camera of an OpenCV camera matrix (no skew) and distortion vector (4, 5 or 8
+    coefficients, OpenCV order)."""
+    K = np.asarray(K, dtype=np.float64)
+    if abs(K[0, 1]) > 1e-12:
+        raise ValueError(f"the poselib estimator needs a camera matrix without skew, got K[0,1] = {K[0, 1]}")
+    d = np.asarray(dist, dtype=np.float64).reshape(-1)
+    if d.size not in (4, 5, 8):
+        raise ValueError(f"the poselib estimator takes 4, 5 or 8 distortion coefficients, got {d.size}")
+    intrinsics = [K[0, 0], K[1, 1], K[0, 2], K[1, 2]]
+    size = {"width": int(round(2 * K[0, 2])), "height": int(round(2 * K[1, 2]))}  # not used by PnP
+    if not d.any():
+        return {"model": "PINHOLE", "params": intrinsics, **size}
+    if d.size == 4 or (d.size == 5 and d[4] == 0.0):
+        return {"model": "OPENCV", "params": intrinsics + list(d[:4]), **size}
+    return {"model": "FULL_OPENCV", "params": intrinsics + list(np.pad(d, (0, 8 - d.size))), **size}
+
+
+def _poselib_pnp(object_pts, image_pts, K, dist, reproj_px, iterations, min_inliers):
+    """PoseLib's LO-MSAC and robust refinement: ``(rvec, tvec)``, or the RANSAC's inlier count
+    when it found fewer than ``min_inliers``. At most ``iterations`` hypotheses, stopping at 99.9 % confidence like OpenCV's; its
+    generator has a fixed seed, so the answer depends only on the inputs and their order."""
+    import cv2
+    import poselib
+
+    ransac = {"max_iterations": int(iterations), "min_iterations": 0, "success_prob": 0.999,
+              "max_reproj_error": float(reproj_px), "seed": 0}
+    pose, info = poselib.estimate_absolute_pose(image_pts, object_pts, poselib_camera(K, dist), ransac, {})
+    if info["num_inliers"] < min_inliers:
+        return int(info["num_inliers"])
+    return cv2.Rodrigues(np.asarray(pose.R))[0], np.asarray(pose.t, dtype=np.float64).reshape(3, 1)
 
 
 def _reprojection(object_pts, image_pts, K, dist, rvec, tvec) -> tuple[np.ndarray, np.ndarray]:

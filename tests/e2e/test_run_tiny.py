@@ -94,15 +94,16 @@ def test_periodic_optimisation_takes_every_loop_at_most_once_a_period(runs, tmp_
     assert again["config_hash"] == base["config_hash"]
 
 
-def test_usac_verification_closes_loops_and_leaves_the_default_run_id(runs, tmp_path):
-    """server.pnp_method=usac-fast: another estimator, so another run id, and it still closes
-    and corrects loops; 'ransac' (the default) is out of the run id."""
-    s = _run(tmp_path, "--link", "unlimited", "--set", "server.pnp_method=usac-fast")
+@pytest.mark.parametrize("method", ["usac-fast", "ransac"])
+def test_other_estimators_close_loops_under_their_own_run_id(runs, tmp_path, method):
+    """server.pnp_method: another estimator than the default (poselib), so another run id, and
+    it still closes and corrects loops; naming the default keeps the default's run id."""
+    s = _run(tmp_path, "--link", "unlimited", "--set", f"server.pnp_method={method}")
     base = runs["unlimited"]
     assert s["config_hash"] != base["config_hash"]
     assert s["loops_accepted"] >= 1
     assert all(r["corrections_received"] >= 1 for r in s["robots"])
-    again = _run(tmp_path, "--link", "unlimited", "--set", "server.pnp_method=ransac")
+    again = _run(tmp_path, "--link", "unlimited", "--set", "server.pnp_method=poselib")
     assert again["config_hash"] == base["config_hash"]
 
 

@@ -101,3 +101,24 @@ def test_run_ids_change_only_where_the_world_changed():
     real = {"name": "t", "robots": [{"name": "a", "source": "/data/MH_01_easy"}]}
     assert (scenario_from_dict(real, {"world.appearance": "hard"}).config_hash()
             == scenario_from_dict(real, {"world.appearance": "easy"}).config_hash())
+
+
+def test_run_ids_keep_the_old_estimator_out_of_the_hash():
+    """server.pnp_method's default became poselib; ransac (the default every run before was
+    made with) stays out of the hash, so those runs keep their ids, and the new default is in it."""
+    import hashlib
+    import json
+
+    from mrsim.config.schema import to_dict
+
+    ransac = scenario_from_dict(BASE, {"server.pnp_method": "ransac"})
+    legacy = to_dict(ransac, for_hash=True)
+    assert "pnp_method" not in legacy["server"]
+    blob = json.dumps(legacy, sort_keys=True, separators=(",", ":"))
+    assert ransac.config_hash() == hashlib.sha256(blob.encode()).hexdigest()[:16]
+    default = scenario_from_dict(BASE)
+    assert default.server.pnp_method == "poselib"
+    assert to_dict(default, for_hash=True)["server"]["pnp_method"] == "poselib"
+    hashes = {scenario_from_dict(BASE, {"server.pnp_method": m}).config_hash()
+              for m in ("ransac", "usac-fast", "poselib")}
+    assert len(hashes) == 3

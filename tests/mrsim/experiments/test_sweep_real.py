@@ -89,3 +89,23 @@ def test_a_field_added_later_is_left_out_of_the_hash_at_its_default():
     denser = dataclasses.replace(sc, features=dataclasses.replace(sc.features, min_distance_px=3.0))
     assert denser.config_hash() != sc.config_hash()
     assert to_dict(denser, for_hash=True)["features"]["min_distance_px"] == 3.0
+
+
+def test_the_estimator_table_pairs_runs_on_descriptor_link_and_seed(capsys):
+    """experiments/pnp_table.py on the committed bandwidth study against itself, one side with a
+    loop more per run: every 7 Hz run pairs, and the paired difference is exactly that loop."""
+    import sys
+
+    sys.path.insert(0, str(ROOT / "experiments"))
+    try:
+        import pnp_table
+    finally:
+        sys.path.pop(0)
+    ransac = pd.read_csv(ROOT / "experiments" / "results" / "bandwidth" / "results.csv")
+    poselib = ransac.assign(loops_accepted=ransac["loops_accepted"] + 1)
+    pairs = pnp_table.paired(poselib, ransac, rate=7)
+    assert len(pairs) == (ransac["keyframe_rate"] == 7).sum() > 0
+    assert ((pairs["loops_poselib"] - pairs["loops_ransac"]) == 1).all()
+    assert (pairs["final_cm_poselib"] == pairs["final_cm_ransac"]).all()
+    table = pnp_table.table(pairs)
+    assert table.count("\n") == 1 + pairs.groupby(["descriptor", "link"]).ngroups

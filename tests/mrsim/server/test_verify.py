@@ -211,7 +211,8 @@ def test_every_pnp_method_recovers_the_pose_and_rejects_aliasing(method):
     assert not bad.accepted and "inliers" in bad.reason
 
 
-def test_usac_gives_the_same_answer_in_any_thread():
+@pytest.mark.parametrize("method", ["usac-fast", "poselib"])
+def test_estimator_gives_the_same_answer_in_any_thread(method):
     """Runs verify in a thread pool: the estimator must not depend on the thread or the call."""
     from concurrent.futures import ThreadPoolExecutor
 
@@ -219,7 +220,7 @@ def test_usac_gives_the_same_answer_in_any_thread():
     query, cand, _ = _scene(rng, _pose([0, 0.2, 0], [0.3, 0, 0.2]), wrong_fraction=0.6)
 
     def once(_):
-        r = verify_loop(query, cand, K, binary=True, rng=np.random.default_rng(9), method="usac-fast")
+        r = verify_loop(query, cand, K, binary=True, rng=np.random.default_rng(9), method=method)
         return r.inliers, r.T_cand_query.tobytes()
 
     first = once(0)
@@ -232,3 +233,42 @@ def test_unknown_pnp_method_is_an_error():
     query, cand, _ = _scene(rng, _pose([0, 0.1, 0], [0.2, 0, 0]))
     with pytest.raises(ValueError, match="usac-fast"):
         verify_loop(query, cand, K, binary=True, rng=np.random.default_rng(0), method="lmeds")
+
+
+def test_poselib_camera_follows_opencv_distortion():
+    """The OpenCV camera becomes PoseLib's: pinhole without distortion, OPENCV with k1 k2 p1 p2,
+    FULL_OPENCV with k3..k6; skew and other sizes are refused in one line."""
+    from mrsim.server.verify import poselib_camera
+
+    assert poselib_camera(K, np.zeros(5))["model"] == "PINHOLE"
+    cam = poselib_camera(K, np.array([-0.28, 0.07, 2e-4, 2e-5]))
+    assert cam["model"] == "OPENCV" and cam["params"][4:] == [-0.28, 0.07, 2e-4, 2e-5]
+    full = poselib_camera(K, np.array([-0.28, 0.07, 2e-4, 2e-5, 0.01]))
+    assert full["model"] == "FULL_OPENCV" and len(full["params"]) == 12 and full["params"][8] == 0.01
+    skewed = K.copy()
+    skewed[0, 1] = 0.5
+    with pytest.raises(ValueError, match="skew"):
+        poselib_camera(skewed, np.zeros(5))
+    with pytest.raises(ValueError, match="4, 5 or 8"):
+        poselib_camera(K, np.zeros(14))
+
+
+def test_poselib_undistorts_like_opencv():
+    """A distorted camera: PoseLib and OpenCV's RANSAC find the same pose from the same matches."""
+    import cv2
+
+    rng = np.random.default_rng(21)
+    dist = np.array([-0.28, 0.07, 2e-4, 2e-5, 0.0])
+    T = _pose([0.02, 0.1, -0.05], [0.3, -0.1, 0.2])
+    pts = rng.uniform([-2, -1.5, 3], [2, 1.5, 8], (200, 3))
+    R, t = T[:3, :3], T[:3, 3]
+    proj, _ = cv2.projectPoints(pts @ R.T + t, np.zeros(3), np.zeros(3), K, dist)
+    from mrsim.server.verify import _opencv_pnp, _poselib_pnp
+
+    obj = np.ascontiguousarray(pts)
+    img = np.ascontiguousarray(proj.reshape(-1, 2))
+    for found in (_poselib_pnp(obj, img, K, dist, 2.0, 300, 20),
+                  _opencv_pnp(obj, img, K, dist, 2.0, 300, 20, "ransac")):
+        rvec, tvec = found
+        np.testing.assert_allclose(cv2.Rodrigues(rvec)[0], R, atol=1e-6)
+        np.testing.assert_allclose(tvec.reshape(3), t, atol=1e-6)
