@@ -44,14 +44,16 @@ def _pm(s: pd.Series) -> str:
 def table(pairs: pd.DataFrame) -> str:
     lines = ["| descriptor | link | runs | final ATE cm (RANSAC / PoseLib) | online ATE cm | "
              "loops | false loops |", "|---" * 7 + "|"]
+    mean = lambda s: f"{s.mean():.0f}"  # noqa: E731
+    total = lambda s: f"{int(s.sum())}"  # noqa: E731
     for d in dict.fromkeys(pairs["descriptor"]):
         one = pairs[pairs["descriptor"] == d]
         for link in sorted(one["link"].unique(), key=_rate_bps):
             g = one[one["link"] == link]
-            cell = lambda col, f: f"{f(g[col + '_ransac'])} / {f(g[col + '_poselib'])}"  # noqa: E731
-            lines.append(f"| {d} | {link} | {len(g)} | {cell('final_cm', _pm)} | "
-                         f"{cell('online_cm', _pm)} | {cell('loops', lambda s: f'{s.mean():.0f}')} | "
-                         f"{cell('loops_false', lambda s: f'{int(s.sum())}')} |")
+            cells = [f"{f(g[col + '_ransac'])} / {f(g[col + '_poselib'])}"
+                     for col, f in (("final_cm", _pm), ("online_cm", _pm), ("loops", mean),
+                                    ("loops_false", total))]
+            lines.append(f"| {d} | {link} | {len(g)} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
 

@@ -11,10 +11,10 @@ Three robust estimators (``method``): ``poselib`` (the default), PoseLib's LO-MS
 Twist P3P with a robust bundle refinement (Larsson, "PoseLib - minimal solvers for camera pose
 estimation", 2020; Persson and Nordberg, ECCV 2018), which spends about a tenth of OpenCV's time
 per hypothesis; ``ransac``, OpenCV's classic RANSAC over the AP3P minimal solver (the default
-until 2026-12-22: the bandwidth study's 60 paired runs found the same or better accuracy and 3 % more loops
-with PoseLib, experiments/pnp_methods.yaml); and ``usac-fast``, OpenCV's USAC_FAST (Raguram et
-al., "USAC: a universal framework for random sample consensus", TPAMI 2013: SPRT stops hopeless
-hypotheses early, local optimisation refines the best).
+until 2026-12-22: the bandwidth study's 60 paired runs found the same or better accuracy and 3 %
+more loops with PoseLib, experiments/pnp_methods.yaml); and ``usac-fast``, OpenCV's USAC_FAST
+(Raguram et al., "USAC: a universal framework for random sample consensus", TPAMI 2013: SPRT
+stops hopeless hypotheses early, local optimisation refines the best).
 Of OpenCV's other USAC presets, USAC_ACCURATE (graph-cut RANSAC) gives different answers on
 repeated calls with the same input, so it is not offered. Every estimator ends with the same
 acceptance test on the same reprojection errors.
@@ -175,18 +175,18 @@ def solve_pnp(
     min_inliers = max(int(min_inliers), 4)
     n_matches = len(matches)
     if order is None:
-        return LoopCandidateResult(False, 0, n_matches, None, f"{n_matches} matches < {min_inliers}")
+        return LoopCandidateResult(False, 0, n_matches, None,
+                                   f"{n_matches} matches < {min_inliers}")
 
     object_pts = np.ascontiguousarray(matches.object_pts[order])
     image_pts = np.ascontiguousarray(matches.image_pts[order])
     K = np.asarray(K, dtype=np.float64)
     dist = np.zeros(5) if dist_coeffs is None else np.asarray(dist_coeffs, dtype=np.float64)
-    if method == "poselib":
-        found = _poselib_pnp(object_pts, image_pts, K, dist, reproj_px, ransac_iterations, min_inliers)
-    else:
-        found = _opencv_pnp(object_pts, image_pts, K, dist, reproj_px, ransac_iterations, min_inliers, method)
+    args = (object_pts, image_pts, K, dist, reproj_px, ransac_iterations, min_inliers)
+    found = _poselib_pnp(*args) if method == "poselib" else _opencv_pnp(*args, method)
     if isinstance(found, int):
-        return LoopCandidateResult(False, found, n_matches, None, f"RANSAC: {found} inliers < {min_inliers}")
+        return LoopCandidateResult(False, found, n_matches, None,
+                                   f"RANSAC: {found} inliers < {min_inliers}")
     rvec, tvec = found
     err_px, depth_m = _reprojection(object_pts, image_pts, K, dist, rvec, tvec)
     final = (err_px < reproj_px) & (depth_m > 0.0)
@@ -227,29 +227,34 @@ def poselib_camera(K: np.ndarray, dist: np.ndarray) -> dict:
     coefficients, OpenCV order)."""
     K = np.asarray(K, dtype=np.float64)
     if abs(K[0, 1]) > 1e-12:
-        raise ValueError(f"the poselib estimator needs a camera matrix without skew, got K[0,1] = {K[0, 1]}")
+        raise ValueError("the poselib estimator needs a camera matrix without skew, "
+                         f"got K[0,1] = {K[0, 1]}")
     d = np.asarray(dist, dtype=np.float64).reshape(-1)
     if d.size not in (4, 5, 8):
-        raise ValueError(f"the poselib estimator takes 4, 5 or 8 distortion coefficients, got {d.size}")
+        raise ValueError("the poselib estimator takes 4, 5 or 8 distortion coefficients, "
+                         f"got {d.size}")
     intrinsics = [K[0, 0], K[1, 1], K[0, 2], K[1, 2]]
     size = {"width": int(round(2 * K[0, 2])), "height": int(round(2 * K[1, 2]))}  # not used by PnP
     if not d.any():
         return {"model": "PINHOLE", "params": intrinsics, **size}
     if d.size == 4 or (d.size == 5 and d[4] == 0.0):
         return {"model": "OPENCV", "params": intrinsics + list(d[:4]), **size}
-    return {"model": "FULL_OPENCV", "params": intrinsics + list(np.pad(d, (0, 8 - d.size))), **size}
+    full = intrinsics + list(np.pad(d, (0, 8 - d.size)))
+    return {"model": "FULL_OPENCV", "params": full, **size}
 
 
 def _poselib_pnp(object_pts, image_pts, K, dist, reproj_px, iterations, min_inliers):
     """PoseLib's LO-MSAC and robust refinement: ``(rvec, tvec)``, or the RANSAC's inlier count
-    when it found fewer than ``min_inliers``. At most ``iterations`` hypotheses, stopping at 99.9 % confidence like OpenCV's; its
-    generator has a fixed seed, so the answer depends only on the inputs and their order."""
+    when it found fewer than ``min_inliers``. At most ``iterations`` hypotheses, stopping at
+    99.9 % confidence like OpenCV's; its generator has a fixed seed, so the answer depends only
+    on the inputs and their order."""
     import cv2
     import poselib
 
     ransac = {"max_iterations": int(iterations), "min_iterations": 0, "success_prob": 0.999,
               "max_reproj_error": float(reproj_px), "seed": 0}
-    pose, info = poselib.estimate_absolute_pose(image_pts, object_pts, poselib_camera(K, dist), ransac, {})
+    camera = poselib_camera(K, dist)
+    pose, info = poselib.estimate_absolute_pose(image_pts, object_pts, camera, ransac, {})
     if info["num_inliers"] < min_inliers:
         return int(info["num_inliers"])
     return cv2.Rodrigues(np.asarray(pose.R))[0], np.asarray(pose.t, dtype=np.float64).reshape(3, 1)
