@@ -292,7 +292,7 @@ class Server:
                              reproj_px=spec.reproj_px, method=spec.pnp_method)
 
         return Speculation(items, match, solve, self.rng, spec.min_inliers,
-                           shared_pool(default_workers()))
+                           shared_pool(default_workers(spec.pnp_method)))
 
     def optimise_and_correct(self) -> None:
         self.graph.update()

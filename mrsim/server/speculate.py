@@ -10,7 +10,8 @@ the candidates exactly as before and asks :meth:`Speculation.result` for each on
 the permutation is drawn from the server's own generator, at the same point as ever, and the
 speculative result is used only when that permutation equals the one speculated (else the PnP
 runs again). Results and the generator's state are therefore the sequential ones, bit for bit;
-a wrong guess costs time, never a different answer.
+a wrong guess costs time, never a different answer. Only OpenCV's estimators are run ahead:
+PoseLib's verifications are cheaper than the hand-off (:func:`default_workers`).
 """
 
 from __future__ import annotations
@@ -40,8 +41,13 @@ def _forget_pool_in_child() -> None:
 os.register_at_fork(after_in_child=_forget_pool_in_child)
 
 
-def default_workers() -> int:
-    """Threads for verification: the cores this process may use, at most 2 (top_k is small)."""
+def default_workers(pnp_method: str = "ransac") -> int:
+    """Threads for verification: the cores this process may use, at most 2 (top_k is small),
+    for OpenCV's estimators (~5 ms a call: 300 hypotheses); 1 (in sequence) for PoseLib's,
+    whose 0.2-0.8 ms a call is less than handing the work to a thread and back costs the main
+    thread (mh123 unlimited 14.7 -> 12.1 s wall, ten robots 99.3 -> 78.9 s, in sequence)."""
+    if pnp_method == "poselib":
+        return 1
     try:
         cores = len(os.sched_getaffinity(0))
     except AttributeError:  # pragma: no cover - not on Linux

@@ -55,3 +55,15 @@ def test_results_and_draws_equal_the_sequential_ones(skip, threads):
         assert (spec.hits, spec.misses) == (4, 0)  # every guess used
     if threads and skip == (0,):  # the guesses after it drew from the skipped one's state
         assert (spec.hits, spec.misses) == (1, 2)  # (too few matches: no draw, a hit)
+
+
+def test_only_opencv_estimators_are_run_ahead(monkeypatch):
+    """PoseLib's verifications cost less than a thread hand-off: they run in sequence; OpenCV's
+    run ahead on up to two of the cores this process may use."""
+    from mrsim.server import speculate
+
+    assert speculate.default_workers("poselib") == 1
+    monkeypatch.setattr(speculate.os, "sched_getaffinity", lambda pid: {0, 1, 2, 3})
+    assert speculate.default_workers("ransac") == speculate.default_workers("usac-fast") == 2
+    monkeypatch.setattr(speculate.os, "sched_getaffinity", lambda pid: {0})
+    assert speculate.default_workers("ransac") == 1
