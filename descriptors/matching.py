@@ -95,7 +95,7 @@ def match(
     if mutual and keep.any():  # only the rows still kept need their match's nearest row back
         cols = np.unique(idx_b[keep])
         back = np.full(n_b, -1, dtype=np.int64)
-        back[cols] = _nearest_two(np.ascontiguousarray(b[cols]), a, binary, k=1)[0]
+        back[cols] = _nearest_two(b[cols], a, binary, k=1)[0]
         keep &= back[idx_b] == idx_a
     if max_distance is not None:
         keep &= best <= max_distance

@@ -41,11 +41,11 @@ def _forget_pool_in_child() -> None:
 os.register_at_fork(after_in_child=_forget_pool_in_child)
 
 
-def default_workers(pnp_method: str = "ransac") -> int:
+def default_workers(pnp_method: str) -> int:
     """Threads for verification: the cores this process may use, at most 2 (top_k is small),
     for OpenCV's estimators (~5 ms a call: 300 hypotheses); 1 (in sequence) for PoseLib's,
     whose 0.2-0.8 ms a call is less than handing the work to a thread and back costs the main
-    thread (mh123 unlimited 14.7 -> 12.1 s wall, ten robots 99.3 -> 78.9 s, in sequence)."""
+    thread (warm mh123 unlimited ~17 -> ~14 s wall, ten robots 99.3 -> 78.9 s, in sequence)."""
     if pnp_method == "poselib":
         return 1
     try:

@@ -91,7 +91,7 @@ def test_a_field_added_later_is_left_out_of_the_hash_at_its_default():
     assert to_dict(denser, for_hash=True)["features"]["min_distance_px"] == 3.0
 
 
-def test_the_estimator_table_pairs_runs_on_descriptor_link_and_seed(capsys):
+def test_the_estimator_table_pairs_runs_on_descriptor_link_and_seed():
     """experiments/pnp_table.py on the committed bandwidth study against itself, one side with a
     loop more per run: every 7 Hz run pairs, and the paired difference is exactly that loop."""
     import sys
